@@ -1,0 +1,1 @@
+"""Pure geometry: the angle/offset conventions, the camera over flat ground, homographies."""
