@@ -1,0 +1,1 @@
+"""UAVPatrolNet, its baselines, and the mixture-density maths they share."""

@@ -1,0 +1,1 @@
+"""The built-in world simulator: roads, ground, camera footage, navigator, tracking drone, env."""
