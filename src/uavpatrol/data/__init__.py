@@ -1,0 +1,1 @@
+"""Labeled recordings on disk, the one preprocessing function, augmentations, splits."""

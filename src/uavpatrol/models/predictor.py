@@ -1,0 +1,99 @@
+"""Predictor: one object that turns camera frames or views into :class:`Prediction` s,
+whatever the model file (a training RUN folder, a .pt checkpoint, an exported .onnx).
+
+It always goes through :mod:`uavpatrol.data.preprocess` and :mod:`uavpatrol.models.decode`,
+so PyTorch and ONNX Runtime answers differ only by floating-point rounding.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from uavpatrol.data.preprocess import preprocess_frames, preprocess_views
+from uavpatrol.errors import UserError
+from uavpatrol.models import registry
+from uavpatrol.models.decode import DecodeSpec, Prediction, decode
+from uavpatrol.models.onnx_predictor import OnnxBackend
+
+__all__ = ["Predictor", "Prediction"]
+
+
+class TorchBackend:
+    """An eval-mode PyTorch model: (B, 3, 100, 400) float32 numpy -> dict of numpy outputs."""
+
+    def __init__(self, model: nn.Module, device: str = "cpu"):
+        self.device = torch.device(device)
+        self.model = model.eval().to(self.device)
+
+    def __call__(self, batch: np.ndarray) -> dict[str, np.ndarray]:
+        with torch.inference_mode():
+            out = self.model(torch.from_numpy(np.ascontiguousarray(batch, np.float32)).to(self.device))
+        return {k: v.float().cpu().numpy() for k, v in out.items()}
+
+
+class Predictor:
+    """Frames or views -> predictions.
+
+    ``backend(batch)`` maps a (B, 3, 100, 400) float32 batch to the raw outputs;
+    ``spec`` says how to decode them; ``model_name`` is the registry name.
+    """
+
+    def __init__(self, backend: Callable[[np.ndarray], dict], model_name: str, spec: DecodeSpec,
+                 source: str = "", metadata: dict | None = None):
+        self.backend = backend
+        self.model_name = model_name
+        self.spec = spec
+        self.source = source
+        self.metadata = metadata or {}
+
+    @classmethod
+    def from_model(cls, model: nn.Module, device: str = "cpu") -> Predictor:
+        """Wrap an in-memory PyTorch model (put in eval mode)."""
+        args = registry.model_args(model)
+        return cls(TorchBackend(model, device), registry.model_name(model), DecodeSpec.from_model_args(args),
+                   metadata={"model_args": args})
+
+    @classmethod
+    def load(cls, path, device: str = "cpu", intra_op_threads: int | None = None) -> Predictor:
+        """Load a RUN folder (its best.pt), a .pt checkpoint, or a .onnx file.
+
+        ``device`` applies to PyTorch checkpoints, ``intra_op_threads`` to ONNX Runtime.
+        Raises UserError (naming the file) for a missing or foreign file.
+        """
+        from uavpatrol.training.checkpoint import model_from_checkpoint, read_checkpoint, resolve_checkpoint_path
+
+        path = Path(path)
+        if not path.exists():
+            raise UserError(f"model {path} does not exist; give a RUN folder, a .pt checkpoint or a .onnx file")
+        if path.suffix == ".onnx":
+            backend = OnnxBackend(path, intra_op_threads)
+            meta = backend.metadata
+            return cls(backend, meta["model_name"], DecodeSpec.from_model_args(meta["model_args"]),
+                       source=str(path), metadata=meta)
+        file = resolve_checkpoint_path(path)
+        ckpt = read_checkpoint(file)
+        model = model_from_checkpoint(ckpt, file)
+        meta = {k: ckpt[k] for k in ("model_name", "model_args", "data_stats", "epoch", "best_val_loss") if k in ckpt}
+        return cls(TorchBackend(model, device), ckpt["model_name"], DecodeSpec.from_model_args(ckpt["model_args"]),
+                   source=str(file), metadata=meta)
+
+    def predict_batch(self, batch: np.ndarray) -> list[Prediction]:
+        """Already preprocessed (B, 3, 100, 400) float32 inputs -> B predictions."""
+        return decode(self.backend(batch), self.spec)
+
+    def predict_views(self, views_bgr: Sequence[np.ndarray]) -> list[Prediction]:
+        """BGR uint8 4:1 views (any size) -> predictions, one per view."""
+        if len(views_bgr) == 0:
+            return []
+        return self.predict_batch(preprocess_views(views_bgr))
+
+    def predict_frames(self, frames_bgr: Sequence[np.ndarray]) -> list[Prediction]:
+        """BGR uint8 camera frames -> predictions (the flight view is cut out of each)."""
+        if len(frames_bgr) == 0:
+            return []
+        return self.predict_batch(preprocess_frames(frames_bgr))

@@ -1,0 +1,1 @@
+"""Training: losses, the epoch loop, checkpoints, logs, the run that ties them together."""
