@@ -1,0 +1,35 @@
+"""``uavpatrol evaluate``: the paper's Table I for every model on labelled test folders."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from uavpatrol.evaluation.report import table_i_lines, width_split_lines
+from uavpatrol.evaluation.runner import DEFAULT_BATCH_SIZE, evaluate
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "evaluate", help="Table I, width split, Fig. 4 and Fig. 6 overlays for trained models",
+        description="Run every model over the test folders, add the random baseline (10 seeds) and write "
+                    "REPORT/metrics.json, metrics.md, plots/ and overlays/.",
+    )
+    parser.add_argument("--data", nargs="+", required=True, metavar="TEST", help="labelled dataset folders")
+    parser.add_argument("--models", nargs="+", required=True, metavar="RUN_OR_FILE",
+                        help="RUN folders of `uavpatrol train`, .pt checkpoints or .onnx exports")
+    parser.add_argument("--out", required=True, type=Path, metavar="REPORT", help="report folder (replaced)")
+    parser.add_argument("--overlays", type=int, default=4, metavar="N", help="overlay images per model (default 4)")
+    parser.add_argument("--batch-size", type=int, default=DEFAULT_BATCH_SIZE, help="views per inference batch")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    report = evaluate(args.data, args.models, args.out, overlays_per_model=args.overlays,
+                      batch_size=args.batch_size, progress=not args.no_progress)
+    print("\n".join(table_i_lines(report)))
+    print()
+    print("\n".join(width_split_lines(report)))
+    print(f"\nreport written to {args.out}")
+    return 0
