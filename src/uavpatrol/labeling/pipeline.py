@@ -1,0 +1,277 @@
+"""Algorithm 1 end to end: frames in, labelled dataset folder out.
+
+For each frame ``k`` the tracker finds the navigator centre ``c_k`` and the matcher the
+homography ``H_{k-1<-k}``. Every frame ``i`` whose crop is usable waits as a *reference*
+with its chained homography ``H_{i<-k} = H_{i<-k-1} H_{k-1<-k}``; the first frame ``k``
+whose warped centre ``H_{i<-k} c_k`` lies at least the minimum motion away from ``c_i``
+becomes its pair frame and gives its label (:mod:`uavpatrol.labeling.labels`). So every
+frame can be labelled, not only every twentieth. A broken chain (no homography), a lost
+navigator, the stop rule or the end of the video turn waiting references into skipped
+frames with the reason; nothing gets a made-up label.
+
+Methods (measured by ``uavpatrol bench label`` on simulator footage, docs/benchmarks.md):
+
+* ``fast`` (default): :class:`~uavpatrol.labeling.tracker.PatchTracker` on full-resolution
+  grayscale inside a small predicted window + :class:`~uavpatrol.labeling.matching.FlowMatcher`
+  at 1/4 resolution, decoding in a background thread. Sub-pixel tracking and flow make it
+  both faster and more accurate than the paper's method; no direction smoothing (the
+  pair span already averages over ~20 frames, and smoothing lags behind turns).
+* ``sift-full``: the paper's method: CSRT on full-resolution colour frames, SIFT matching
+  on full-resolution frames, 3-value direction averaging.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from uavpatrol.errors import UserError
+from uavpatrol.geometry.homography import apply_homography
+from uavpatrol.labeling.crops import crop_ahead
+from uavpatrol.labeling.frames import FrameSource
+from uavpatrol.labeling.labels import LabelRules, beyond_stop_distance, label_from_centres, smooth_directions
+from uavpatrol.labeling.matching import FlowConfig, FlowMatcher, SiftConfig, SiftMatcher
+from uavpatrol.labeling.tracker import CsrtTracker, PatchTracker, PatchTrackerConfig
+from uavpatrol.labeling.writer import DatasetWriter
+
+METHODS = ("fast", "sift-full")
+
+
+@dataclass(frozen=True)
+class LabelConfig:
+    """How to label. ``smoothing_window``: directions averaged (``None`` = the method's
+    default: 1 for fast, 3 for sift-full); ``max_pair_frames``: a reference frame whose
+    navigator has not moved the minimum motion after this many frames is skipped."""
+
+    method: str = "fast"
+    min_motion_px_at_1920: float = 20.0
+    smoothing_window: int | None = None
+    max_pair_frames: int = 150
+    image_format: str = "png"
+    flow: FlowConfig = field(default_factory=FlowConfig)
+    sift: SiftConfig = field(default_factory=SiftConfig)
+    patch: PatchTrackerConfig = field(default_factory=PatchTrackerConfig)
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise UserError(f"unknown labelling method {self.method!r}; choose one of {', '.join(METHODS)}")
+        if not self.min_motion_px_at_1920 > 0:
+            raise UserError(f"minimum motion must be positive, got {self.min_motion_px_at_1920} px")
+        if self.max_pair_frames < 1:
+            raise UserError(f"max pair frames must be at least 1, got {self.max_pair_frames}")
+
+    @property
+    def window(self) -> int:
+        if self.smoothing_window is not None:
+            return self.smoothing_window
+        return 3 if self.method == "sift-full" else 1
+
+    def to_dict(self) -> dict:
+        return {**asdict(self), "smoothing_window": self.window}
+
+
+@dataclass
+class _Reference:
+    """A frame waiting for its pair frame."""
+
+    frame: int
+    centre: tuple[float, float]
+    image: np.ndarray
+    score: float
+    chain: np.ndarray = field(default_factory=lambda: np.eye(3))
+    matches: int = 1 << 30
+    inliers: int = 1 << 30
+    reprojection_px: float = 0.0
+
+
+@dataclass
+class LabelSummary:
+    """What one labelling run produced."""
+
+    out_dir: Path
+    frames: int
+    labelled: int
+    skipped: int
+    status: str
+    message: str
+    seconds: float
+    reasons: dict = field(default_factory=dict)
+
+    @property
+    def frames_per_second(self) -> float:
+        return self.frames / self.seconds if self.seconds > 0 else math.nan
+
+
+def _validate_box(box, width: int, height: int):
+    x, y, w, h = box
+    if not (w >= 3 and h >= 3):
+        raise UserError(f"navigator box {w}x{h} px is too small; give a box of at least 3x3 px")
+    if x < 0 or y < 0 or x + w > width or y + h > height:
+        raise UserError(f"navigator box x={x}, y={y}, w={w}, h={h} lies outside the {width}x{height} frame; "
+                        "give a box inside the first frame")
+
+
+def _summarise_reason(reason: str) -> str:
+    return reason.split(" (")[0].split(":")[0]
+
+
+class _Labeller:
+    """The per-frame state machine of Algorithm 1 (see the module docstring)."""
+
+    def __init__(self, config: LabelConfig, writer: DatasetWriter, width: int, height: int, box,
+                 road_widths: dict[int, float]):
+        self.config, self.writer, self.road_widths = config, writer, road_widths
+        self.width, self.height = width, height
+        self.box_w, self.box_h = float(box[2]), float(box[3])
+        self.rules = LabelRules.for_width(width, config.window, config.min_motion_px_at_1920)
+        if config.method == "fast":
+            self.tracker, self.matcher, self.colour = PatchTracker(config.patch), FlowMatcher(config.flow), False
+        else:
+            self.tracker, self.matcher, self.colour = CsrtTracker(), SiftMatcher(config.sift), True
+        self.box = box
+        self.centre = None
+        self.lost_reason = ""
+        self.references: list[_Reference] = []
+        self.rows: list[dict] = []
+
+    def _box_at(self, centre):
+        return (centre[0] - (self.box_w - 1) / 2, centre[1] - (self.box_h - 1) / 2, self.box_w, self.box_h)
+
+    def _fail_references(self, reason: str):
+        for ref in self.references:
+            self.writer.skip(ref.frame, reason)
+        self.references = []
+
+    def add_frame(self, k: int, bgr: np.ndarray, gray: np.ndarray) -> bool:
+        """Process frame ``k``; False once labelling has stopped for the rest of the video."""
+        image_for_tracker = bgr if self.colour else gray
+        if self.centre is None and not self.lost_reason:
+            self.centre = self.tracker.start(image_for_tracker, self.box)
+            self.matcher.add(gray, self.box)
+            score = 1.0
+        else:
+            pair = self.matcher.add(gray, self._box_at(self.centre) if self.centre else None)
+            if self.lost_reason:
+                self.writer.skip(k, self.lost_reason)
+                return True
+            if pair.matrix is None:
+                self._fail_references(f"no homography between frames {k - 1} and {k}: {pair.reason}")
+            result = self.tracker.update(image_for_tracker, pair.matrix)
+            if result.centre is None:
+                self.lost_reason = f"{result.reason} at frame {k}"
+                self._fail_references(self.lost_reason)
+                self.writer.skip(k, self.lost_reason)
+                self.centre = None
+                return True
+            self.centre, score = result.centre, result.score
+            if pair.matrix is not None:
+                self._advance_references(k, pair, score)
+        if beyond_stop_distance(self.centre, self.width, self.height, self.rules):
+            self.lost_reason = (f"stopped at frame {k}: navigator more than {self.rules.stop_distance_px:.0f} px "
+                                "from the bottom centre (stop rule)")
+            self._fail_references(self.lost_reason)
+            self.writer.skip(k, self.lost_reason)
+            return False
+        image, reason = crop_ahead(bgr, self.centre, self.box_h)
+        if image is None:
+            self.writer.skip(k, reason)
+        else:
+            self.references.append(_Reference(k, self.centre, image, score))
+        return True
+
+    def _advance_references(self, k: int, pair, score: float):
+        waiting = []
+        for ref in self.references:
+            ref.chain = ref.chain @ pair.matrix
+            ref.matches = min(ref.matches, pair.matches)
+            ref.inliers = min(ref.inliers, pair.inliers)
+            ref.reprojection_px = max(ref.reprojection_px, pair.reprojection_px)
+            warped = apply_homography(ref.chain, self.centre)
+            if math.dist(ref.centre, warped) >= self.rules.min_motion_px:
+                self._label(ref, k, warped, score)
+            elif k - ref.frame >= self.config.max_pair_frames:
+                self.writer.skip(ref.frame, f"navigator moved less than {self.rules.min_motion_px:.1f} px "
+                                            f"in {self.config.max_pair_frames} frames")
+            else:
+                waiting.append(ref)
+        self.references = waiting
+
+    def _label(self, ref: _Reference, k: int, warped, score: float):
+        direction, translation = label_from_centres(ref.centre, warped, self.width, self.height, self.box_h)
+        row = {"frame": ref.frame, "direction": direction, "translation": translation,
+               "road_width_frac": self.road_widths.get(ref.frame), "matches": ref.matches,
+               "inliers": ref.inliers, "reprojection_px": ref.reprojection_px,
+               "tracker_score": min(ref.score, score), "pair_frame": k}
+        self.rows.append(row)
+        self.writer.add_label(row, ref.image)
+
+    def finish(self, last_frame: int, reason: str):
+        self._fail_references(reason or f"video ended at frame {last_frame} before the navigator moved "
+                                        f"{self.rules.min_motion_px:.1f} px")
+        if self.config.window > 1 and self.rows:
+            rows = sorted(self.rows, key=lambda r: r["frame"])
+            smoothed = smooth_directions([r["frame"] for r in rows], [r["direction"] for r in rows],
+                                         self.config.window)
+            for row, value in zip(rows, smoothed):
+                row["direction"] = float(value)
+                self.writer.labels[row["frame"]]["direction"] = float(value)
+
+
+def label_video(source_path, box, out_dir, config: LabelConfig = LabelConfig(), road_widths=None,
+                on_frame=None) -> LabelSummary:
+    """Label the navigator video (or folder of frames) ``source_path`` into ``out_dir``.
+
+    ``box``: the navigator ``(x, y, w, h)`` [px] in the first frame. ``road_widths``: optional
+    ``frame -> road_width_frac``. ``on_frame(index)`` is called after each frame (progress).
+    Raises UserError for an unreadable source or a box outside the frame (nothing written);
+    input that breaks later (damaged video, lost navigator) still gives a dataset folder
+    with the good part, the skipped frames and the reason in ``meta.json``.
+    """
+    started = time.perf_counter()
+    source = FrameSource(source_path)
+    try:
+        _validate_box(box, source.width_px, source.height_px)
+        writer = DatasetWriter(out_dir, config.image_format)
+        labeller = _Labeller(config, writer, source.width_px, source.height_px, box, road_widths or {})
+        frames, status, message, running = 0, "complete", "", True
+        try:
+            for k, bgr, gray in source:
+                frames = k + 1
+                if running:
+                    running = labeller.add_frame(k, bgr, gray)
+                else:
+                    writer.skip(k, labeller.lost_reason)
+                if on_frame is not None:
+                    on_frame(k)
+            if source.error:
+                status, message = "partial", source.error
+        except BaseException as exc:
+            status, message = "interrupted", f"{type(exc).__name__}: {exc}"
+            labeller.finish(frames - 1, f"labelling interrupted at frame {frames - 1}")
+            _finish(writer, labeller, source_path, box, config, frames, status, message, started)
+            raise
+        labeller.finish(frames - 1, f"video damaged after frame {frames - 1}" if status == "partial" else "")
+        return _finish(writer, labeller, source_path, box, config, frames, status, message, started)
+    finally:
+        source.close()
+
+
+def _finish(writer, labeller, source_path, box, config, frames, status, message, started) -> LabelSummary:
+    if labeller.lost_reason and not message:
+        message = labeller.lost_reason
+    reasons: dict[str, int] = {}
+    for reason in writer.skipped.values():
+        key = _summarise_reason(reason)
+        reasons[key] = reasons.get(key, 0) + 1
+    seconds = time.perf_counter() - started
+    meta = {"source": str(source_path), "box": [float(v) for v in box], "method": config.method,
+            "parameters": config.to_dict(), "frame_width_px": labeller.width,
+            "frame_height_px": labeller.height, "frames": frames, "status": status, "message": message,
+            "skip_reasons": reasons, "seconds": round(seconds, 3),
+            "min_motion_px": labeller.rules.min_motion_px, "stop_distance_px": labeller.rules.stop_distance_px}
+    path = writer.finish(meta)
+    return LabelSummary(path, frames, len(writer.labels), len(writer.skipped), status, message, seconds, reasons)

@@ -1,0 +1,177 @@
+"""Navigator trackers: where the navigator's centre lies in each new frame.
+
+Two trackers share one small interface (:meth:`start`, :meth:`update`):
+
+* :class:`CsrtTracker`, the paper's choice: OpenCV's CSRT on full-resolution colour
+  frames. Its box is integer-valued, so its centre jitters by about half a pixel.
+* :class:`PatchTracker`, the default: the navigator patch of the previous frame is found
+  in the new frame by normalised cross-correlation inside a small search window around
+  the position predicted from the camera motion, refined to sub-pixel precision by a
+  parabola through the correlation peak. The navigator is small (20-30 px at 1080p) and
+  moves about 1 px per frame, so the window is tiny and the search costs well under a
+  millisecond; the correlation is insensitive to exposure (gain and offset) changes.
+  The peak is refined by ECC alignment against a key patch (see :class:`PatchTracker`).
+
+Centres are ``(u, v)`` pixels in OpenCV's convention (pixel centres at integers).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from uavpatrol.geometry.homography import apply_homography
+from uavpatrol.labeling.labels import box_centre
+
+
+@dataclass(frozen=True)
+class TrackResult:
+    """One tracker step. ``centre`` is ``None`` when the navigator was lost; ``reason`` says why."""
+
+    centre: tuple[float, float] | None
+    score: float
+    reason: str = ""
+
+
+def _inside(centre, half_w: float, half_h: float, width: int, height: int) -> bool:
+    u, v = centre
+    return half_w <= u <= width - 1 - half_w and half_h <= v <= height - 1 - half_h
+
+
+def _parabola_offset(left: float, mid: float, right: float) -> float:
+    """Sub-pixel offset in ``[-0.5, 0.5]`` of a peak from three samples around it."""
+    denom = left - 2.0 * mid + right
+    if abs(denom) < 1e-12:
+        return 0.0
+    return float(np.clip(0.5 * (left - right) / denom, -0.5, 0.5))
+
+
+@dataclass(frozen=True)
+class PatchTrackerConfig:
+    """``search_radius_px``: largest miss of the prediction searched [px, full resolution];
+    ``min_score``: lowest correlation (in ``(-1, 1)``) accepted as the navigator;
+    ``refresh_score``: below this correlation the key patch is re-taken from the current frame."""
+
+    search_radius_px: float = 12.0
+    min_score: float = 0.5
+    refresh_score: float = 0.9
+
+    def __post_init__(self):
+        if not self.search_radius_px >= 1:
+            raise ValueError(f"search radius must be at least 1 px, got {self.search_radius_px}")
+        if not -1.0 < self.min_score <= self.refresh_score <= 1.0:
+            raise ValueError("need -1 < min_score <= refresh_score <= 1, got "
+                             f"{self.min_score}, {self.refresh_score}")
+
+
+_ECC_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 1e-3)
+
+
+class PatchTracker:
+    """Correlation tracker on grayscale frames (see the module docstring).
+
+    The navigator is compared with a *key* patch rather than with the previous frame, so
+    that sub-pixel errors do not add up from frame to frame: the integer correlation peak
+    is refined by ECC (enhanced correlation coefficient) alignment, which has no bias
+    towards whole pixels. The key patch is re-taken when the correlation drops (the
+    navigator turned or the light changed).
+    """
+
+    def __init__(self, config: PatchTrackerConfig = PatchTrackerConfig()):
+        self.config = config
+        self._template = None
+        self._centre = None
+        self._velocity = np.zeros(2)
+
+    def start(self, gray: np.ndarray, box) -> tuple[float, float]:
+        """Take the navigator patch ``box = (x, y, w, h)`` [px] of the first frame; returns its centre."""
+        _, _, w, h = box
+        self._size = (max(3, int(round(w))) | 1, max(3, int(round(h))) | 1)
+        self._centre = box_centre(box)
+        self._template = cv2.getRectSubPix(gray, self._size, self._centre)
+        self._velocity = np.zeros(2)
+        return self._centre
+
+    def update(self, gray: np.ndarray, previous_from_current=None) -> TrackResult:
+        """Find the navigator in ``gray``. ``previous_from_current``: the 3x3 homography mapping
+        this frame into the previous one (predicts where the camera moved), or ``None``."""
+        height, width = gray.shape[:2]
+        previous = np.asarray(self._centre) + self._velocity
+        if previous_from_current is not None:
+            predicted = apply_homography(np.linalg.inv(previous_from_current), previous)
+        else:
+            predicted = previous
+        tw, th = self._size
+        radius = int(np.ceil(self.config.search_radius_px))
+        if not _inside(predicted, tw / 2 + 1, th / 2 + 1, width, height):
+            return TrackResult(None, 0.0, "navigator left the frame")
+        window_size = (tw + 2 * radius, th + 2 * radius)
+        origin = np.round(predicted).astype(int)
+        window = cv2.getRectSubPix(gray, window_size, (float(origin[0]), float(origin[1])))
+        response = cv2.matchTemplate(window, self._template, cv2.TM_CCOEFF_NORMED)
+        _, score, _, (px, py) = cv2.minMaxLoc(response)
+        if not np.isfinite(score) or score < self.config.min_score:
+            return TrackResult(None, float(score if np.isfinite(score) else 0.0),
+                               f"navigator lost (correlation {score:.2f} < {self.config.min_score})")
+        tx, ty, score = self._refine(window, response, px, py, score)
+        centre = (origin[0] + tx - radius, origin[1] + ty - radius)
+        if not _inside(centre, tw / 2, th / 2, width, height):
+            return TrackResult(None, float(score), "navigator left the frame")
+        if previous_from_current is not None:
+            moved = apply_homography(previous_from_current, centre) - np.asarray(self._centre)
+        else:
+            moved = np.asarray(centre) - np.asarray(self._centre)
+        self._velocity = moved
+        self._centre = (float(centre[0]), float(centre[1]))
+        if score < self.config.refresh_score:
+            self._template = cv2.getRectSubPix(gray, self._size, self._centre)
+        return TrackResult(self._centre, float(score))
+
+    def _refine(self, window, response, px: int, py: int, score: float) -> tuple[float, float, float]:
+        """Sub-pixel position of the template's top-left corner in ``window`` and its correlation;
+        the parabola through the peak where ECC does not converge near it."""
+        warp = np.array([[1, 0, px], [0, 1, py]], np.float32)
+        try:
+            correlation, warp = cv2.findTransformECC(self._template, window, warp, cv2.MOTION_TRANSLATION,
+                                                     _ECC_CRITERIA, None, 1)
+            tx, ty = float(warp[0, 2]), float(warp[1, 2])
+            if abs(tx - px) <= 1.0 and abs(ty - py) <= 1.0:
+                return tx, ty, float(correlation)
+        except cv2.error:
+            pass
+        dx = _parabola_offset(*response[py, px - 1:px + 2]) if 0 < px < response.shape[1] - 1 else 0.0
+        dy = _parabola_offset(*response[py - 1:py + 2, px]) if 0 < py < response.shape[0] - 1 else 0.0
+        return px + dx, py + dy, score
+
+
+class CsrtTracker:
+    """OpenCV CSRT on full-resolution BGR frames (the paper's tracker)."""
+
+    def __init__(self, min_score: float = 0.0):
+        self.min_score = min_score
+        self._tracker = None
+
+    def start(self, bgr: np.ndarray, box) -> tuple[float, float]:
+        x, y, w, h = (int(round(v)) for v in box)
+        self._size = (w, h)
+        self._tracker = cv2.TrackerCSRT.create()
+        self._tracker.init(bgr, (x, y, w, h))
+        return box_centre((x, y, w, h))
+
+    def update(self, bgr: np.ndarray, previous_from_current=None) -> TrackResult:
+        """Track in ``bgr``; CSRT predicts on its own, so the homography is not used."""
+        ok, box = self._tracker.update(bgr)
+        # OpenCV's CSRT reports -1 when it keeps no score: then there is none to check.
+        score = float(self._tracker.getTrackingScore())
+        score = score if score >= 0 else float("nan")
+        height, width = bgr.shape[:2]
+        if not ok:
+            return TrackResult(None, score, "navigator lost (CSRT failed)")
+        x, y, w, h = box
+        if x < 0 or y < 0 or x + w > width or y + h > height:
+            return TrackResult(None, score, "navigator left the frame")
+        if score < self.min_score:
+            return TrackResult(None, score, f"navigator lost (CSRT score {score:.2f} < {self.min_score})")
+        return TrackResult(box_centre(box), score)
