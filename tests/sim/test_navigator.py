@@ -1,0 +1,104 @@
+import math
+
+import numpy as np
+import pytest
+
+from networks import cross_network, ring_network, straight_network
+from uavpatrol.errors import UserError
+from uavpatrol.geometry.conventions import wrap_angle_rad
+from uavpatrol.sim.navigator import Leg, Navigator, NavigatorConfig, legs_from_nodes, next_leg, random_route
+
+DT = 1 / 30
+STILL = NavigatorConfig(wander_m=0.0, speed_variation=0.0)
+
+
+def walk(nav, seconds):
+    return [nav.step(DT) for _ in range(round(seconds / DT))]
+
+
+def test_straight_walk_keeps_the_centre_line_and_heading_exactly():
+    nav = Navigator(straight_network(0.0), STILL, np.random.default_rng(3), start=Leg(0, True), start_arc_m=10.0)
+    states = walk(nav, 60.0)
+    assert all(s.position_m[1] == 0.0 and s.heading_rad == 0.0 for s in states)
+    speeds = {round(s.speed_mps, 12) for s in states}
+    assert len(speeds) == 1 and 1.0 <= speeds.pop() <= 1.8
+    assert states[-1].position_m[0] == pytest.approx(10.0 + 60.0 * states[-1].speed_mps)
+
+
+def test_speed_per_walk_lies_in_the_walking_range_and_varies_slightly():
+    base = [Navigator(straight_network(), NavigatorConfig(), np.random.default_rng(s), start=Leg(0, True),
+                      start_arc_m=0.0) for s in range(24)]
+    speeds = [np.array([n.step(DT).speed_mps for _ in range(600)]) for n in base]
+    means = np.array([s.mean() for s in speeds])
+    assert means.min() > 0.95 and means.max() < 1.85 and means.max() - means.min() > 0.5
+    spreads = np.array([s.max() / s.min() - 1 for s in speeds])
+    assert 0.05 < spreads.max() < 0.12  # +-5 % and a little slowing in the wander
+
+
+def test_walk_round_a_curve_turns_at_speed_over_radius():
+    radius = 40.0
+    nav = Navigator(ring_network(radius), STILL, np.random.default_rng(0), start=Leg(0, True), start_arc_m=0.0)
+    states = walk(nav, 40.0)[300:]
+    rate = np.diff(np.unwrap([s.heading_rad for s in states])) / DT
+    assert np.mean(rate) == pytest.approx(states[0].speed_mps / radius, rel=0.01)
+    radii = [np.linalg.norm(s.position_m) for s in states]
+    assert max(abs(r - radius) for r in radii) < 0.06
+
+
+def test_lateral_wander_is_small_smooth_and_capped_by_road_width():
+    for width, cap in ((8.0, 0.4), (2.0, 0.3)):
+        nav = Navigator(straight_network(width_m=width, length_m=2000.0), NavigatorConfig(),
+                        np.random.default_rng(5), start=Leg(0, True), start_arc_m=0.0)
+        offsets = np.array([s.position_m[1] for s in walk(nav, 300.0)])
+        assert cap * 0.5 < np.abs(offsets).max() <= cap + 0.01
+        assert np.abs(np.diff(offsets)).max() < 0.01  # per frame [m]: smooth
+
+
+def test_junction_turns_are_random_but_never_straight_back():
+    net = cross_network()
+    arriving = Leg(1, False)  # walking west from the east dead end into the junction
+    taken = {next_leg(net, arriving, np.random.default_rng(s)) for s in range(60)}
+    assert taken == {Leg(2, True), Leg(3, True), Leg(4, True)}
+    assert next_leg(net, Leg(1, True), np.random.default_rng(0)) == Leg(1, False)  # dead end: turn around
+
+
+def test_walker_turns_around_at_a_dead_end_and_walks_back():
+    nav = Navigator(straight_network(length_m=60.0), STILL, np.random.default_rng(1), start=Leg(0, True),
+                    start_arc_m=30.0)
+    states = walk(nav, 60.0)
+    xs = np.array([s.position_m[0] for s in states])
+    assert 56.0 < xs.max() < 60.0 and xs[-1] < 20.0
+    assert max(abs(s.position_m[1]) for s in states) < 1.0  # a small arc, as a walker turns round
+    assert abs(float(wrap_angle_rad(states[-1].heading_rad - math.pi))) < 1e-3
+
+
+def test_route_of_node_ids_is_followed():
+    net = cross_network()
+    nav = Navigator(net, STILL, np.random.default_rng(2), route=(1, 0, 3))
+    states = walk(nav, 140.0)
+    assert np.allclose(states[0].position_m, (100.0, 0.0), atol=0.1)
+    far_north = max(states, key=lambda s: s.position_m[1])
+    assert far_north.position_m[1] > 30.0 and abs(far_north.position_m[0]) < 0.5
+    assert nav.path.legs[:2] == [Leg(1, False), Leg(3, True)]
+
+
+def test_bad_routes_are_refused():
+    net = cross_network()
+    with pytest.raises(UserError, match="not joined"):
+        legs_from_nodes(net, [1, 3])
+    with pytest.raises(UserError, match="not in the world"):
+        legs_from_nodes(net, [0, 99])
+    with pytest.raises(UserError, match="at least two"):
+        legs_from_nodes(net, [0])
+
+
+def test_random_route_reaches_the_length_asked_for():
+    legs = random_route(cross_network(), np.random.default_rng(4), Leg(1, False), 1000.0)
+    assert len(legs) == 10 and all(legs[i + 1] != legs[i].reversed() or legs[i].end_node(cross_network()) != 0
+                                   for i in range(len(legs) - 1))
+
+
+def test_same_seed_same_walk():
+    runs = [[s.position_m for s in walk(Navigator(cross_network(), NavigatorConfig(), np.random.default_rng(9)),
+                                          30.0)] for _ in range(2)]
+    assert all(np.array_equal(a, b) for a, b in zip(*runs))
