@@ -131,3 +131,19 @@ def test_unreadable_image_and_model(workspace, capsys, tmp_path):
     assert main(["evaluate", "--data", str(test), "--models", str(bad), "--out", str(tmp_path / "r")]) == 2
     assert str(bad) in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_non_finite_or_missing_labels(workspace, capsys, tmp_path):
+    _, _, runs = workspace
+    test = write_test_folder(tmp_path / "t", n=3)
+    text = (test / "labels.csv").read_text().splitlines()
+    header = text[0].split(",")
+    row = text[2].split(",")
+    row[header.index("translation")] = "nan"
+    (test / "labels.csv").write_text("\n".join([text[0], text[1], ",".join(row), text[3]]) + "\n")
+    assert main(["evaluate", "--data", str(test), "--models", str(runs[-1]), "--out", str(tmp_path / "r")]) == 2
+    assert f"{test / 'labels.csv'} line 3: translation 'nan' is not a finite number" in capsys.readouterr().err
+    row[header.index("translation")] = ""
+    (test / "labels.csv").write_text("\n".join([text[0], text[1], ",".join(row), text[3]]) + "\n")
+    assert main(["evaluate", "--data", str(test), "--models", str(runs[-1]), "--out", str(tmp_path / "r")]) == 2
+    assert "line 3: translation is empty" in capsys.readouterr().err

@@ -21,13 +21,14 @@ def register(subparsers) -> None:
     parser.add_argument("--out", required=True, type=Path, metavar="REPORT", help="report folder (replaced)")
     parser.add_argument("--overlays", type=int, default=4, metavar="N", help="overlay images per model (default 4)")
     parser.add_argument("--batch-size", type=int, default=DEFAULT_BATCH_SIZE, help="views per inference batch")
+    parser.add_argument("--device", default="cpu", help="torch device for .pt models, e.g. cuda (default cpu)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
     report = evaluate(args.data, args.models, args.out, overlays_per_model=args.overlays,
-                      batch_size=args.batch_size, progress=not args.no_progress)
+                      batch_size=args.batch_size, progress=not args.no_progress, device=args.device)
     print("\n".join(table_i_lines(report)))
     print()
     print("\n".join(width_split_lines(report)))

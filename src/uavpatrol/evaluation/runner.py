@@ -44,8 +44,8 @@ class Evaluated:
     predictions: list
 
 
-def load_predictor(path):
-    """The model engineer's Predictor for a RUN folder, .pt or .onnx; UserError if unloadable."""
+def load_predictor(path, device: str = "cpu"):
+    """The Predictor of a RUN folder, .pt (on torch ``device``) or .onnx; UserError if unloadable."""
     from uavpatrol.models.predictor import Predictor
 
     path = Path(path)
@@ -53,7 +53,7 @@ def load_predictor(path):
         raise UserError(f"model {path} does not exist; pass a RUN folder from `uavpatrol train`, "
                         "its .pt checkpoint or an .onnx file from `uavpatrol export`")
     try:
-        return Predictor.load(path)
+        return Predictor.load(path, device=device)
     except UserError:
         raise
     except Exception as exc:
@@ -129,12 +129,12 @@ def write_plots(folder: Path, report: dict, scored: list[ScoredModel], test_set:
 
 
 def evaluate(test_dirs, model_paths, out_dir, overlays_per_model: int = 4,
-             batch_size: int = DEFAULT_BATCH_SIZE, progress: bool = True) -> dict:
+             batch_size: int = DEFAULT_BATCH_SIZE, progress: bool = True, device: str = "cpu") -> dict:
     """Evaluate ``model_paths`` on ``test_dirs``, write the report folder ``out_dir``; return metrics.json's dict."""
     if batch_size < 1:
         raise UserError(f"batch size must be at least 1, got {batch_size}")
     test_set = load_test_set(test_dirs)
-    predictors = [load_predictor(p) for p in model_paths]
+    predictors = [load_predictor(p, device) for p in model_paths]
     names = unique_names([p.model_name for p in predictors], [str(p) for p in model_paths])
     all_predictions = predict_all(test_set, predictors, batch_size, progress)
     evaluated = [Evaluated(n, p.model_name, str(src), preds)

@@ -2,7 +2,8 @@
 
 A dataset folder (written by the auto-labeler) holds ``labels.csv`` with at least the
 columns ``image`` (path of a 4:1 view relative to the folder), ``direction`` (may be
-empty), ``translation`` and ``road_width_frac`` (may be empty). Empty cells become NaN.
+empty), ``translation`` and ``road_width_frac`` (optional column, may be empty). Empty
+cells of optional columns become NaN; NaN or inf written out is refused.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from uavpatrol.errors import UserError
 from uavpatrol.evaluation.metrics import Labels
 
 REQUIRED_COLUMNS = ("image", "direction", "translation")
+OPTIONAL_COLUMNS = ("direction", "road_width_frac")
+"""Label columns whose empty cells mean "no label" (NaN); empty cells elsewhere are errors."""
 
 
 @dataclass(frozen=True)
@@ -34,13 +37,20 @@ class TestSet:
 
 
 def _value(text: str | None, csv_path: Path, line: int, column: str) -> float:
+    """A finite number, or NaN for an empty cell of an optional column; UserError otherwise."""
     if text is None or text.strip() == "":
+        if column not in OPTIONAL_COLUMNS:
+            raise UserError(f"{csv_path} line {line}: {column} is empty; every sample needs a {column} label "
+                            "(fix the row or relabel the recording)")
         return math.nan
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
-        raise UserError(f"{csv_path} line {line}: {column} {text!r} is not a number; "
-                        "fix the row or relabel the recording") from None
+        value = math.nan
+    if not math.isfinite(value):
+        raise UserError(f"{csv_path} line {line}: {column} {text!r} is not a finite number; "
+                        "fix the row or relabel the recording")
+    return value
 
 
 def read_folder(folder) -> tuple[list[Path], np.ndarray]:
