@@ -1,0 +1,195 @@
+"""The patrol controller: predicted mixture -> candidates -> chosen -> commands. Pure, no I/O.
+
+Per control period (10 Hz) while patrolling:
+
+1. candidates: the mixture's relative density on the 100-point grid, every run above the
+   threshold (0.3), each run's midpoint a candidate direction
+   (:func:`uavpatrol.models.mixture.candidates`);
+2. choice: the candidate closest to the active instruction's desired direction (relative to
+   the current heading, see :mod:`uavpatrol.control.instructions`), else the straightest;
+3. commands: yaw rate = ``yaw_gain_per_s`` x the chosen direction's angle; forward speed
+   from the chosen run's mean density (slow when unsure), halved inside a map instruction's
+   zone while its branch is not yet a candidate, low-passed 0.9 old + 0.1 new; lateral speed
+   = ``lateral_gain_mps`` x the predicted translation; then bounded accelerations and the
+   speed limits (:mod:`uavpatrol.control.safety`).
+
+No candidate at all means the network sees no road: forward speed and yaw rate go to
+zero (lateral centring stays). A missing or stale (> 300 ms) prediction gives a hold.
+Signs: direction + = left -> yaw rate + = left; translation + = road to the right ->
+right_mps + (no sign flips, :mod:`uavpatrol.geometry.conventions`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from uavpatrol.control import safety
+from uavpatrol.control.command import HOLD, Command, Telemetry
+from uavpatrol.control.config import ControllerConfig
+from uavpatrol.control.instructions import Button, Instruction, InstructionQueue, button_command
+from uavpatrol.control.state_machine import PatrolEvent, PatrolState, PatrolStateMachine, Transition
+from uavpatrol.geometry.conventions import DIRECTION_FULL_SCALE_RAD
+from uavpatrol.models.mixture import Candidate, Mixture, candidates
+
+
+@dataclass(frozen=True)
+class ControlStep:
+    """One period's decision and the reasons for it."""
+
+    command: Command
+    state: PatrolState
+    mode: str
+    """``patrol``, ``hold: ...``, ``paused``, ``returning: ...``, ``idle`` or ``landed``."""
+    candidates: tuple[Candidate, ...] = ()
+    chosen: Candidate | None = None
+    desired_direction: float | None = None
+    instruction_id: int | None = None
+    notes: tuple[str, ...] = ()
+
+
+def choose_candidate(cands, desired_direction: float | None) -> Candidate | None:
+    """The candidate closest to ``desired_direction``, or the straightest without one; None if none."""
+    target = 0.0 if desired_direction is None else float(desired_direction)
+    return min(cands, key=lambda c: (abs(c.direction - target), abs(c.direction)), default=None)
+
+
+def lone_component_mean_density(threshold: float) -> float:
+    """Mean relative density over the run above ``threshold`` of one component carrying all the weight.
+
+    The run spans ``|z| < z_t`` with ``z_t = sqrt(2 ln(1 / threshold))`` standard deviations, and
+    the mean of ``exp(-z^2 / 2)`` over it is ``sqrt(pi / 2) erf(z_t / sqrt 2) / z_t`` (0.710 at 0.3):
+    the most certain a candidate can look.
+    """
+    z_t = math.sqrt(2.0 * math.log(1.0 / threshold))
+    return math.sqrt(math.pi / 2) * math.erf(z_t / math.sqrt(2)) / z_t
+
+
+def confidence(candidate: Candidate, threshold: float) -> float:
+    """How sure the network is of a candidate, in [0, 1]: its mean relative density mapped
+    linearly from the threshold (0) to a lone unit-weight component's (1), clipped."""
+    top = lone_component_mean_density(threshold)
+    return min(1.0, max(0.0, (candidate.mean_density - threshold) / (top - threshold)))
+
+
+def patrol_target(chosen: Candidate | None, translation: float, speed_factor: float,
+                  config: ControllerConfig) -> Command:
+    """The command the network asks for, before smoothing and limits."""
+    right = config.lateral_gain_mps * float(translation)
+    if chosen is None:
+        return Command(0.0, right, 0.0)
+    sure = confidence(chosen, config.candidate_threshold)
+    speed = config.cruise_speed_mps * (config.min_speed_fraction + (1 - config.min_speed_fraction) * sure)
+    yaw = config.yaw_gain_per_s * chosen.direction * DIRECTION_FULL_SCALE_RAD
+    return Command(speed * speed_factor, right, yaw)
+
+
+class PatrolController:
+    """Patrol state, instructions and the command of every period.
+
+    ``home_m`` (x, y) [m] is where a return flies to. Feed operator input through
+    :meth:`handle` and one :meth:`step` per control period.
+    """
+
+    def __init__(self, config: ControllerConfig | None = None, home_m=(0.0, 0.0)):
+        self.config = config or ControllerConfig()
+        self.home_m = (float(home_m[0]), float(home_m[1]))
+        self.machine = PatrolStateMachine()
+        self.instructions = InstructionQueue(self.config)
+        self.previous = HOLD
+        self.return_reason = ""
+        self._battery_was_low = False
+        self._breach_was = None
+        self._notes: list[str] = []
+
+    @property
+    def state(self) -> PatrolState:
+        return self.machine.state
+
+    def handle(self, user_input: PatrolEvent | Instruction | Button | str, reason: str = "") -> Transition:
+        """Apply an operator or safety input: an event, an instruction, or a button."""
+        if isinstance(user_input, Button):
+            user_input = button_command(user_input)
+        if isinstance(user_input, Instruction):
+            result = self.machine.handle(PatrolEvent.INSTRUCTION)
+            if result.accepted:
+                ident, replaced = self.instructions.add(user_input)
+                self._notes.append(f"instruction {ident} queued: {user_input.describe()}")
+                self._notes += [f"instruction {i} {what}" for what, i in replaced]
+            else:
+                self._notes.append(result.note)
+            return result
+        before = self.machine.state
+        result = self.machine.handle(PatrolEvent(user_input))
+        if result.state is PatrolState.RETURNING and before is not PatrolState.RETURNING:
+            self.return_reason = reason or PatrolEvent(user_input).value.replace("_", " ")
+        self._notes.append(result.note + (f" ({reason})" if reason else ""))
+        return result
+
+    def step(self, telemetry: Telemetry, prediction=None, prediction_time_s: float | None = None) -> ControlStep:
+        """The command for this period.
+
+        ``prediction`` has ``mixture`` (:class:`Mixture`) and ``translation`` (float in
+        [-1, 1]); ``prediction_time_s`` is when its frame was taken, on ``telemetry.time_s``'s clock.
+        """
+        self._safety_events(telemetry)
+        state = self.machine.state
+        if state is PatrolState.PATROLLING:
+            out = self._patrol(telemetry, prediction, prediction_time_s)
+        elif state is PatrolState.RETURNING:
+            out = self._return(telemetry)
+        else:
+            self.previous = HOLD
+            out = ControlStep(HOLD, self.machine.state, state.value)
+        notes, self._notes = tuple(self._notes), []
+        return ControlStep(out.command, self.machine.state, out.mode, out.candidates, out.chosen,
+                           out.desired_direction, out.instruction_id, notes)
+
+    # --- per state ----------------------------------------------------------------------
+    def _safety_events(self, telemetry: Telemetry) -> None:
+        low = safety.battery_low(telemetry, self.config)
+        if low and not self._battery_was_low and self.machine.flying:
+            self.handle(PatrolEvent.LOW_BATTERY, f"battery {telemetry.battery_fraction:.0%}")
+        self._battery_was_low = low
+        breach = safety.limit_breach(telemetry, self.home_m, self.config)
+        if breach and not self._breach_was and self.machine.flying:
+            self.handle(PatrolEvent.RETURN_HOME, breach)
+        self._breach_was = breach
+
+    def _patrol(self, telemetry: Telemetry, prediction, prediction_time_s) -> ControlStep:
+        cfg = self.config
+        if prediction is None or safety.is_stale(telemetry.time_s, prediction_time_s, cfg.stale_prediction_s):
+            self.previous = HOLD
+            age = "none" if prediction_time_s is None else f"{(telemetry.time_s - prediction_time_s) * 1e3:.0f} ms old"
+            return ControlStep(HOLD, PatrolState.PATROLLING, f"hold: stale prediction ({age})")
+        mixture: Mixture = prediction.mixture
+        cands = tuple(candidates(mixture, cfg.candidate_threshold, cfg.grid_points))
+        guidance = self.instructions.update(telemetry, [c.direction for c in cands])
+        self._notes += [f"instruction {i} {what}" for what, i in guidance.events]
+        chosen = choose_candidate(cands, guidance.desired_direction)
+        factor = 1.0
+        if guidance.in_map_zone and guidance.desired_direction is not None:
+            match = cfg.instruction_match_rad / DIRECTION_FULL_SCALE_RAD
+            if not any(abs(c.direction - guidance.desired_direction) <= match for c in cands):
+                factor = cfg.branch_hidden_speed_fraction
+        target = patrol_target(chosen, prediction.translation, factor, cfg)
+        smoothed = Command(cfg.speed_smoothing * self.previous.forward_mps
+                           + (1 - cfg.speed_smoothing) * target.forward_mps,
+                           target.right_mps, target.yaw_rate_rps)
+        command = safety.clip_command(safety.limit_acceleration(self.previous, smoothed, cfg), cfg)
+        self.previous = command
+        return ControlStep(command, PatrolState.PATROLLING, "patrol", cands, chosen,
+                           guidance.desired_direction, guidance.instruction_id)
+
+    def _return(self, telemetry: Telemetry) -> ControlStep:
+        target, distance = safety.return_home_command(telemetry, self.home_m, self.config)
+        if distance <= self.config.home_radius_m:
+            self.handle(PatrolEvent.LANDED, f"{distance:.1f} m from home")
+            self.previous = HOLD
+            return ControlStep(HOLD, self.machine.state, "landed")
+        command = safety.clip_command(safety.limit_acceleration(self.previous, target, self.config), self.config)
+        self.previous = command
+        return ControlStep(command, PatrolState.RETURNING, f"returning: {self.return_reason}")
+
+    def instruction_summary(self) -> dict[str, int]:
+        return self.instructions.summary()

@@ -1,0 +1,223 @@
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from uavpatrol.control.command import HOLD, Telemetry
+from uavpatrol.control.config import ControllerConfig
+from uavpatrol.control.controller import (
+    PatrolController, choose_candidate, confidence, lone_component_mean_density, patrol_target,
+)
+from uavpatrol.control.instructions import Button, Instruction
+from uavpatrol.control.state_machine import PatrolState
+from uavpatrol.geometry.conventions import body_to_world_velocity
+from uavpatrol.models.mixture import Mixture, candidates
+
+NORTH = math.pi / 2
+LONE = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.2, -0.5, 0.5]))
+SIDE_T = Mixture(np.array([0.5, 0.5, 0.0]), np.array([0.0, 0.9, -0.5]))   # straight on + a road to the left
+END_T = Mixture(np.array([0.5, 0.5, 0.0]), np.array([0.9, -0.9, 0.0]))    # the road ends: left or right
+CROSS = Mixture(np.array([0.34, 0.33, 0.33]), np.array([0.0, 0.9, -0.9]))  # X-intersection
+
+
+def prediction(mixture, translation=0.0):
+    return SimpleNamespace(mixture=mixture, translation=translation)
+
+
+def patrolling(config=None, home=(0.0, 0.0)):
+    controller = PatrolController(config or ControllerConfig(), home)
+    controller.handle("start")
+    return controller
+
+
+def test_known_mixture_gives_known_candidate_and_target():
+    (cand,) = candidates(LONE, 0.3)
+    # threshold 0.3 <=> |x - 0.2| < 0.05 sqrt(2 ln(1/0.3)) = 0.0776: grid points 56..63
+    assert cand.start == pytest.approx(-1 + 56 * 2 / 99)
+    assert cand.end == pytest.approx(-1 + 63 * 2 / 99)
+    assert cand.direction == pytest.approx(0.2020202)
+    assert cand.mean_density == pytest.approx(0.6948646, abs=1e-6)
+    assert lone_component_mean_density(0.3) == pytest.approx(0.7101718, abs=1e-6)
+    assert confidence(cand, 0.3) == pytest.approx(0.9626809, abs=1e-6)
+    target = patrol_target(cand, 0.5, 1.0, ControllerConfig())
+    assert target.forward_mps == pytest.approx(8.0 * (0.2 + 0.8 * 0.9626809), abs=1e-5)  # 7.76116
+    assert target.yaw_rate_rps == pytest.approx(0.2020202 * math.pi / 2)  # 0.317333 rad/s, left
+    assert target.right_mps == pytest.approx(1.5)
+
+
+def test_known_mixture_gives_known_commands_from_rest():
+    controller = patrolling()
+    commands = [controller.step(Telemetry(0.1 * i, (0, 0), NORTH), prediction(LONE, 0.5), 0.1 * i).command
+                for i in range(200)]
+    # step 1: low-pass 0.1 x 7.761 = 0.776 m/s capped by 3 m/s^2 -> 0.3; lateral by 4 m/s^2 -> 0.4;
+    # yaw rate 0.3173 capped by 3 rad/s^2 -> 0.3
+    assert commands[0].as_tuple() == pytest.approx((0.3, 0.4, 0.3))
+    assert commands[1].as_tuple() == pytest.approx((0.6, 0.8, 0.3173326))
+    assert commands[-1].as_tuple() == pytest.approx((7.761158, 1.5, 0.3173326), abs=1e-5)
+
+
+def step_with(controller, mixture, yaw=NORTH, position=(0.0, 0.0), t=0.0):
+    return controller.step(Telemetry(t, position, yaw), prediction(mixture), t)
+
+
+@pytest.mark.parametrize("mixture,turn,expected", [
+    (SIDE_T, math.pi / 2, 0.899),    # T with a road to the left: left -> the left road
+    (SIDE_T, 0.0, 0.0),              # straight on
+    (SIDE_T, -math.pi / 2, 0.0),     # right is not offered: the nearest, straight on
+    (END_T, math.pi / 2, 0.899),     # the road ends: left
+    (END_T, -math.pi / 2, -0.899),   # ... or right
+    (CROSS, math.pi / 2, 0.899),     # X: left, straight, right
+    (CROSS, 0.0, 0.0),
+    (CROSS, -math.pi / 2, -0.899),
+])
+def test_map_instruction_picks_the_branch(mixture, turn, expected):
+    controller = patrolling()
+    junction = (0.0, 40.0)
+    controller.handle(Instruction(yaw_rad=NORTH + turn, point_m=junction))
+    out = step_with(controller, mixture, position=(0.0, 0.0))
+    assert out.desired_direction == pytest.approx(turn / (math.pi / 2))
+    assert out.chosen.direction == pytest.approx(expected, abs=1e-3)
+    assert out.command.yaw_rate_rps == pytest.approx(math.copysign(min(0.3, abs(expected) * math.pi / 2), expected))
+
+
+@pytest.mark.parametrize("button,expected", [(Button.LEFT, 0.899), (Button.STRAIGHT, 0.0), (Button.RIGHT, -0.899)])
+def test_button_picks_the_branch_at_an_x(button, expected):
+    controller = patrolling()
+    controller.handle(button)
+    assert step_with(controller, CROSS).chosen.direction == pytest.approx(expected, abs=1e-3)
+
+
+def test_without_instruction_the_straightest_is_picked():
+    for mixture, expected in [(CROSS, 0.0), (SIDE_T, 0.0), (LONE, 0.202)]:
+        assert step_with(patrolling(), mixture).chosen.direction == pytest.approx(expected, abs=1e-3)
+    skewed = Mixture(np.array([0.5, 0.5, 0.0]), np.array([0.7, -0.85, 0.0]))
+    assert choose_candidate(candidates(skewed, 0.3), None).direction == pytest.approx(0.697, abs=1e-3)
+    assert choose_candidate([], None) is None
+
+
+def test_no_candidate_stops_forward_motion_but_keeps_centring():
+    flat = Mixture(np.array([0.25, 0.25, 0.25, 0.25]), np.array([-0.6, -0.2, 0.2, 0.6]))
+    assert candidates(flat, 0.3) == []
+    config = ControllerConfig(speed_smoothing=0.0, max_lateral_accel_mps2=50.0)
+    out = patrolling(config).step(Telemetry(0, (0, 0), NORTH), prediction(flat, -0.4), 0.0)
+    assert out.command.as_tuple() == pytest.approx((0.0, -1.2, 0.0))
+
+
+def test_slows_in_a_zone_until_the_instructed_branch_is_seen():
+    config = ControllerConfig(speed_smoothing=0.0, cruise_speed_mps=4.0, max_forward_accel_mps2=50.0)
+    full = 4.0 * (0.2 + 0.8 * 0.9626809)
+    plain = patrolling(config)
+    assert step_with(plain, LONE).command.forward_mps == pytest.approx(full, abs=1e-5)
+    zoned = patrolling(config)
+    zoned.handle(Instruction(turn_rad=math.pi / 2, point_m=(0.0, 30.0)))
+    assert step_with(zoned, LONE).command.forward_mps == pytest.approx(full / 2, abs=1e-5)
+    seen = patrolling(config)
+    seen.handle(Instruction(turn_rad=math.pi / 2, point_m=(0.0, 30.0)))
+    assert step_with(seen, SIDE_T).chosen.direction == pytest.approx(0.899, abs=1e-3)
+
+
+@pytest.mark.parametrize("age_s,holds", [(0.29, False), (0.31, True), (5.0, True)])
+def test_stale_prediction_gives_a_hold(age_s, holds):
+    controller = patrolling()
+    for i in range(20):
+        controller.step(Telemetry(0.1 * i, (0, 0), NORTH), prediction(LONE), 0.1 * i)
+    out = controller.step(Telemetry(2.0 + age_s, (0, 0), NORTH), prediction(LONE), 2.0)
+    assert (out.command == HOLD) is holds
+    assert out.mode.startswith("hold: stale prediction") is holds
+    assert out.state is PatrolState.PATROLLING
+    assert patrolling().step(Telemetry(0, (0, 0), NORTH)).command == HOLD  # no prediction at all
+
+
+mixtures = st.builds(
+    lambda w, m, s: Mixture(np.asarray(w) / max(sum(w), 1e-9), np.asarray(m), s),
+    st.lists(st.floats(0.0, 1.0), min_size=3, max_size=3).filter(lambda w: sum(w) > 0.01),
+    st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3), st.floats(0.02, 0.3))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(mixtures, st.floats(-3.0, 3.0), st.sampled_from([None, "left", "right", "stale"])),
+                min_size=1, max_size=25),
+       st.sampled_from([ControllerConfig(), ControllerConfig(max_forward_mps=5.0, cruise_speed_mps=5.0, return_speed_mps=5.0,
+                                                             max_lateral_mps=1.0, max_yaw_rate_rps=0.5,
+                                                             yaw_gain_per_s=4.0, lateral_gain_mps=20.0)]))
+def test_limits_and_accelerations_are_never_exceeded(frames, config):
+    controller = patrolling(config)
+    previous = HOLD
+    for i, (mixture, translation, extra) in enumerate(frames):
+        if extra in ("left", "right"):
+            controller.handle(Button(extra))
+        t = 0.1 * i
+        out = controller.step(Telemetry(t, (0, 0), NORTH + 0.3 * i), prediction(mixture, translation),
+                              t - (1.0 if extra == "stale" else 0.0))
+        c = out.command
+        assert abs(c.forward_mps) <= config.max_forward_mps
+        assert abs(c.right_mps) <= config.max_lateral_mps
+        assert abs(c.yaw_rate_rps) <= config.max_yaw_rate_rps
+        if c != HOLD:
+            assert abs(c.forward_mps - previous.forward_mps) <= config.max_forward_accel_mps2 * 0.1 + 1e-9
+            assert abs(c.right_mps - previous.right_mps) <= config.max_lateral_accel_mps2 * 0.1 + 1e-9
+            assert abs(c.yaw_rate_rps - previous.yaw_rate_rps) <= config.max_yaw_accel_rps2 * 0.1 + 1e-9
+        previous = c
+
+
+@pytest.mark.parametrize("config,position,reason", [
+    (ControllerConfig(geofence_m=((-100, -100), (100, -100), (100, 100), (-100, 100))), (150.0, 0.0),
+     "returning: outside the geofence"),
+    (ControllerConfig(max_distance_from_home_m=500.0), (300.0, 450.0), "returning: 541 m from home (limit 500 m)"),
+])
+def test_geofence_and_distance_limit_send_the_drone_home(config, position, reason):
+    controller = patrolling(config)
+    assert step_with(controller, LONE, position=(50.0, 0.0)).state is PatrolState.PATROLLING
+    out = step_with(controller, LONE, position=position, t=0.1)
+    assert out.state is PatrolState.RETURNING
+    assert out.mode == reason
+
+
+def fly_home(controller, position, yaw, battery=1.0, steps=600):
+    """Integrate the commands with ideal kinematics until the drone lands; return (steps, position)."""
+    x, y = position
+    for i in range(steps):
+        out = controller.step(Telemetry(0.1 * i, (x, y), yaw, battery), prediction(LONE), 0.1 * i)
+        if out.state is PatrolState.LANDED:
+            return i, (x, y), out
+        east, north = body_to_world_velocity(out.command.forward_mps, out.command.right_mps, yaw)
+        x, y, yaw = x + 0.1 * east, y + 0.1 * north, yaw + 0.1 * out.command.yaw_rate_rps
+    raise AssertionError("never landed")
+
+
+def test_low_battery_and_return_command_fly_home_and_land():
+    controller = patrolling(home=(10.0, -20.0))
+    out = controller.step(Telemetry(0.0, (200.0, 100.0), 0.0, 0.15), prediction(LONE), 0.0)
+    assert out.state is PatrolState.RETURNING and out.mode == "returning: battery 15%"
+    steps, (x, y), landed = fly_home(controller, (200.0, 100.0), 0.0, battery=0.15)
+    assert math.dist((x, y), (10.0, -20.0)) <= 5.0
+    assert landed.command == HOLD and landed.mode == "landed"
+    assert 240 < steps < 400  # 225 m at <= 8 m/s with turning and slowing: about 30 s
+    controller = patrolling()
+    controller.handle(Button.RETURN_HOME)
+    assert fly_home(controller, (-60.0, 0.0), NORTH)[2].state is PatrolState.LANDED
+
+
+def test_operator_stop_holds_even_on_the_way_home():
+    controller = patrolling()
+    controller.step(Telemetry(0.0, (100.0, 0.0), 0.0, 0.1), prediction(LONE), 0.0)
+    assert controller.state is PatrolState.RETURNING
+    controller.handle(Button.STOP)
+    for i in range(1, 5):  # the low battery does not fire again and override the stop
+        out = controller.step(Telemetry(0.1 * i, (100.0, 0.0), 0.0, 0.1), prediction(LONE), 0.1 * i)
+        assert out.state is PatrolState.PAUSED and out.command == HOLD
+    controller.handle(Button.RESUME)
+    assert controller.step(Telemetry(1.0, (100.0, 0.0), 0.0, 0.1)).state is PatrolState.RETURNING
+
+
+def test_config_validation_names_the_field():
+    with pytest.raises(ValueError, match="max_forward_mps"):
+        ControllerConfig(max_forward_mps=12.0)
+    with pytest.raises(ValueError, match="geofence_m"):
+        ControllerConfig(geofence_m=((0, 0), (1, 1)))
+    with pytest.raises(ValueError, match="unknown key"):
+        ControllerConfig.from_dict({"speed": 3})
+    assert ControllerConfig.from_dict(ControllerConfig().to_dict()) == ControllerConfig()
