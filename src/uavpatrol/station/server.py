@@ -1,0 +1,125 @@
+"""The station's ASGI app (Starlette) and how to serve it (uvicorn).
+
+Routes
+    ``/``                    the page (static/index.html); ``/static/...`` its script and style
+    ``/map``                 the current map image (see :mod:`uavpatrol.station.maps`)
+    ``/api/state``           GET: the flight snapshot as JSON (watching needs no token)
+    ``/api/control``         POST: one control message, same JSON as over the WebSocket;
+                             ``Authorization: Bearer TOKEN`` when a token is configured
+                             (401 without, 403 wrong token or foreign origin, 400 invalid)
+    ``/ws``                  the page's WebSocket (:meth:`uavpatrol.station.hub.Hub.serve`)
+
+Every response carries a Content-Security-Policy that allows only this origin (plus the
+tile server when one is configured): the page loads nothing from the internet.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+from starlette.applications import Starlette
+from starlette.requests import Request
+from starlette.responses import FileResponse, JSONResponse, Response
+from starlette.routing import Mount, Route, WebSocketRoute
+from starlette.staticfiles import StaticFiles
+
+from uavpatrol.station.hub import Hub
+from uavpatrol.station.protocol import (
+    CONTROL_TYPES, MAX_CLIENT_MESSAGE_BYTES, ProtocolError, parse_client_message,
+)
+from uavpatrol.station import auth
+
+STATIC_DIR = Path(__file__).with_name("static")
+
+
+def content_security_policy(tile_origin: str | None) -> str:
+    img = "'self' blob: data:" + (f" {tile_origin}" if tile_origin else "")
+    return ("default-src 'self'; script-src 'self'; style-src 'self'; "
+            f"img-src {img}; connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; form-action 'none'")
+
+
+def build_app(hub: Hub) -> Starlette:
+    """The ASGI app serving ``hub``'s page, map, API and WebSocket."""
+
+    async def index(request: Request) -> Response:
+        return FileResponse(STATIC_DIR / "index.html", headers={"Cache-Control": "no-store"})
+
+    async def map_image(request: Request) -> Response:
+        view = hub.mission.map
+        if view is None or view.image is None:
+            return Response("no map image: the station has no world or map image loaded", 404)
+        return Response(view.image, media_type=view.media_type, headers={"Cache-Control": "max-age=3600"})
+
+    async def state(request: Request) -> Response:
+        return JSONResponse({"session": hub.mission.session_view(), "instructions": hub.mission.instruction_views(),
+                             **hub.flight.snapshot()})
+
+    async def control(request: Request) -> Response:
+        if not hub.policy.origin_allowed(request.headers.get("origin"), request.headers.get("host")):
+            return JSONResponse({"ok": False, "message": "foreign origin"}, 403)
+        verdict = hub.policy.control_verdict(auth.bearer_token(request.headers.get("authorization")))
+        if verdict:
+            message = "control needs the station token" if verdict == 401 else "wrong token"
+            return JSONResponse({"ok": False, "message": message}, verdict,
+                                headers={"WWW-Authenticate": "Bearer"} if verdict == 401 else None)
+        body = await request.body()
+        if len(body) > MAX_CLIENT_MESSAGE_BYTES:
+            return JSONResponse({"ok": False, "message": f"body larger than {MAX_CLIENT_MESSAGE_BYTES} bytes"}, 413)
+        try:
+            msg = parse_client_message(body)
+        except ProtocolError as exc:
+            return JSONResponse({"ok": False, "message": str(exc)}, 400)
+        if msg["type"] not in CONTROL_TYPES:
+            return JSONResponse({"ok": False, "message": f"{msg['type']} is not a control message"}, 400)
+        reply = json.loads(hub.handle(msg))
+        return JSONResponse(reply, 200 if reply["ok"] else 409)
+
+    @asynccontextmanager
+    async def lifespan(app):
+        hub.bind_loop(asyncio.get_running_loop())
+        try:
+            yield
+        finally:
+            hub.mission.shutdown()
+
+    app = Starlette(routes=[
+        Route("/", index),
+        Route("/map", map_image),
+        Route("/api/state", state),
+        Route("/api/control", control, methods=["POST"]),
+        WebSocketRoute("/ws", hub.serve),
+        Mount("/static", StaticFiles(directory=STATIC_DIR), name="static"),
+    ], lifespan=lifespan)
+
+    async def security_headers(scope, receive, send):
+        if scope["type"] != "http":
+            await app_inner(scope, receive, send)
+            return
+        policy = content_security_policy(hub.mission.map.tile_origin if hub.mission.map else None)
+
+        async def send_with_headers(message):
+            if message["type"] == "http.response.start":
+                headers = list(message.get("headers", []))
+                headers += [(b"content-security-policy", policy.encode()),
+                            (b"x-content-type-options", b"nosniff"),
+                            (b"referrer-policy", b"no-referrer")]
+                message = {**message, "headers": headers}
+            await send(message)
+
+        await app_inner(scope, receive, send_with_headers)
+
+    app_inner = app
+    return security_headers
+
+
+def serve(hub: Hub, host: str, port: int) -> None:
+    """Serve the station until interrupted (blocking). The bind rule is checked first
+    (:func:`uavpatrol.station.auth.check_bind` raises UserError)."""
+    import uvicorn
+
+    auth.check_bind(host, hub.policy.token)
+    uvicorn.run(build_app(hub), host=host, port=port, log_level="warning", ws_max_size=MAX_CLIENT_MESSAGE_BYTES,
+                ws="websockets")

@@ -1,0 +1,225 @@
+"""The mission the station steers: the map, the operator's instructions, and the flight.
+
+A :class:`Mission` holds what the operator set up (map instructions, before or during a
+patrol) and talks to the flight through the runtime's message bus
+(:class:`uavpatrol.runtime.bus.MessageBus`): buttons, typed or spoken phrases and
+instruction changes become :class:`~uavpatrol.runtime.messages.Operator` messages.
+The flight is either an external runtime (``uavpatrol fly`` hands its bus to the station)
+or a simulated patrol the page starts and stops (a ``patrol_starter``, see
+:mod:`uavpatrol.station.simulated`).
+
+Map instructions on the page have ids of their own (1, 2, ...); each is sent to the
+runtime as the JSON of :meth:`uavpatrol.control.instructions.Instruction.to_dict` with
+the label ``#ID KIND``, so the runtime's status names the station's instruction.
+Moving or deleting one during a flight re-sends the whole set (the runtime's queue is
+cleared first): an instruction already carried out is not sent again.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+from dataclasses import dataclass, replace
+
+from uavpatrol.control.instructions import Instruction
+from uavpatrol.control.phrases import PhraseError, parse_phrase
+from uavpatrol.control.state_machine import PatrolEvent
+from uavpatrol.runtime.messages import Operator
+from uavpatrol.station.maps import MapView
+
+MAX_INSTRUCTIONS = 100
+TURN_RAD = {"left": math.pi / 2, "straight": 0.0, "right": -math.pi / 2}
+BUTTON_ACTIONS = {"stop": "stop", "resume": "resume", "return_home": "return"}
+
+
+@dataclass(frozen=True)
+class MapInstruction:
+    """One marker on the map: a turn (``kind`` left / straight / right) or an absolute
+    heading (``kind`` heading, ``yaw_deg`` CCW from east) at ``(x_m, y_m)`` with an effect
+    zone of ``radius_m``; ``status`` pending / active / done / missed."""
+
+    id: int
+    x_m: float
+    y_m: float
+    kind: str
+    radius_m: float
+    yaw_deg: float | None = None
+    status: str = "pending"
+
+    @property
+    def label(self) -> str:
+        return f"#{self.id} {self.kind}" + (f" {self.yaw_deg:.0f} deg" if self.kind == "heading" else "")
+
+    def instruction(self) -> Instruction:
+        """The controller's instruction for this marker."""
+        return Instruction(
+            turn_rad=TURN_RAD.get(self.kind), yaw_rad=None if self.yaw_deg is None else math.radians(self.yaw_deg),
+            point_m=(self.x_m, self.y_m), radius_m=self.radius_m, label=self.label)
+
+    def view(self) -> dict:
+        return {"id": self.id, "x_m": self.x_m, "y_m": self.y_m, "kind": self.kind, "yaw_deg": self.yaw_deg,
+                "radius_m": self.radius_m, "status": self.status, "label": self.label}
+
+
+class Mission:
+    """The operator's side of one station: thread-safe, called from the server's loop."""
+
+    def __init__(self, map_view: MapView | None = None, bus=None, patrol_starter=None,
+                 worlds: tuple = (), models: tuple = ()):
+        self.map = map_view
+        self.bus = bus
+        self.patrol_starter = patrol_starter
+        self.worlds = tuple(worlds)
+        self.models = tuple(models)
+        self.patrol = None
+        self.on_change = lambda what: None
+        self._lock = threading.RLock()
+        self._instructions: dict[int, MapInstruction] = {}
+        self._next_id = 1
+
+    # ---- views ---------------------------------------------------------------------------
+    def options(self) -> dict:
+        return {"worlds": list(self.worlds), "models": list(self.models),
+                "can_start_patrol": self.patrol_starter is not None}
+
+    def map_view(self) -> dict:
+        return self.map.view() if self.map is not None else {"kind": "none", "name": ""}
+
+    def instruction_views(self) -> list[dict]:
+        with self._lock:
+            return [ins.view() for ins in self._instructions.values()]
+
+    def session_view(self) -> dict:
+        patrol = self.patrol
+        return {"running": patrol is not None and patrol.running, "external": self.bus is not None and patrol is None,
+                **(patrol.describe() if patrol is not None else {})}
+
+    # ---- page requests -------------------------------------------------------------------
+    def handle(self, msg: dict) -> tuple[bool, str]:
+        """Carry out one validated control message (see protocol); returns (ok, what happened)."""
+        handler = getattr(self, "_" + msg["type"])
+        return handler(msg)
+
+    def _instruction_place(self, msg) -> tuple[bool, str]:
+        with self._lock:
+            if len(self._instructions) >= MAX_INSTRUCTIONS:
+                return False, f"at most {MAX_INSTRUCTIONS} instructions; delete some first"
+            ins = MapInstruction(self._next_id, msg["x_m"], msg["y_m"], msg["kind"], msg["radius_m"],
+                                 msg.get("yaw_deg"))
+            self._next_id += 1
+            self._instructions[ins.id] = ins
+            self._send_instruction(ins)
+        self.on_change("instructions")
+        return True, f"instruction {ins.label} placed at ({ins.x_m:.0f}, {ins.y_m:.0f}) m"
+
+    def _instruction_move(self, msg) -> tuple[bool, str]:
+        with self._lock:
+            ins = self._instructions.get(msg["id"])
+            if ins is None:
+                return False, f"there is no instruction #{msg['id']}"
+            if ins.status == "done":
+                return False, f"instruction {ins.label} was already carried out"
+            self._instructions[ins.id] = replace(ins, x_m=msg["x_m"], y_m=msg["y_m"], status="pending")
+            self._resend_all()
+        self.on_change("instructions")
+        return True, f"instruction {ins.label} moved to ({msg['x_m']:.0f}, {msg['y_m']:.0f}) m"
+
+    def _instruction_delete(self, msg) -> tuple[bool, str]:
+        with self._lock:
+            ins = self._instructions.pop(msg["id"], None)
+            if ins is None:
+                return False, f"there is no instruction #{msg['id']}"
+            self._resend_all()
+        self.on_change("instructions")
+        return True, f"instruction {ins.label} deleted"
+
+    def _button(self, msg) -> tuple[bool, str]:
+        name = msg["name"]
+        if self.bus is None:
+            return False, "no flight is running; start a patrol first"
+        if name in BUTTONS_TURN:
+            instruction = Instruction(turn_rad=TURN_RAD[name], label=f"{name} at the next crossing")
+            self._operator("instruction", json.dumps(instruction.to_dict()))
+            return True, f"{name} at the next crossing"
+        self._operator(BUTTON_ACTIONS[name])
+        return True, {"stop": "stop: holding position", "resume": "resuming the patrol",
+                      "return_home": "returning home"}[name]
+
+    def _phrase(self, msg) -> tuple[bool, str]:
+        try:
+            understood = parse_phrase(msg["text"])
+        except PhraseError as exc:
+            return False, str(exc)
+        if isinstance(understood, Instruction):
+            if self.bus is None:
+                return False, f"understood {understood.describe()!r}, but no flight is running; start a patrol first"
+            self._operator("instruction", json.dumps(understood.to_dict()))
+            return True, f"understood: {understood.describe()}"
+        if understood is PatrolEvent.START:
+            return False, "understood 'start': choose a world and a model and press Start patrol"
+        ok, text = self._button({"name": EVENT_BUTTONS[understood]})
+        return ok, f"understood: {text}" if ok else text
+
+    def _patrol_start(self, msg) -> tuple[bool, str]:
+        if self.patrol_starter is None:
+            return False, "this station follows an external flight; it cannot start a patrol"
+        with self._lock:
+            if self.patrol is not None and self.patrol.running:
+                return False, "a patrol is already running; stop it first"
+            try:
+                patrol = self.patrol_starter(world=msg["world"], model=msg["model"], altitude_m=msg["altitude_m"],
+                                             instructions=[i.instruction() for i in self._instructions.values()])
+            except ValueError as exc:
+                return False, f"could not start the patrol: {exc}"
+            self.patrol = patrol
+            self.bus = patrol.bus
+            self._instructions = {k: replace(v, status="pending") for k, v in self._instructions.items()}
+            if patrol.map is not None:
+                self.map = patrol.map
+        self.on_change("session")
+        return True, f"patrol started: {patrol.describe().get('title', '')}"
+
+    def _patrol_stop(self, msg) -> tuple[bool, str]:
+        with self._lock:
+            patrol = self.patrol
+            if patrol is None or not patrol.running:
+                return False, "no patrol is running"
+            patrol.stop()
+        self.on_change("session")
+        return True, "patrol stopped"
+
+    # ---- runtime side --------------------------------------------------------------------
+    def mark(self, instruction_id: int, status: str) -> None:
+        """Record what became of an instruction (from the runtime's reports)."""
+        with self._lock:
+            ins = self._instructions.get(instruction_id)
+            if ins is None or ins.status == status:
+                return
+            self._instructions[instruction_id] = replace(ins, status=status)
+        self.on_change("instructions")
+
+    def _operator(self, action: str, instruction: str | None = None) -> None:
+        self.bus.submit_operator(Operator(action=action, instruction=instruction))
+
+    def _send_instruction(self, ins: MapInstruction) -> None:
+        if self.bus is not None:
+            self._operator("instruction", json.dumps(ins.instruction().to_dict()))
+
+    def _resend_all(self) -> None:
+        if self.bus is None:
+            return
+        self._operator("instruction", None)
+        for ins in self._instructions.values():
+            if ins.status in ("pending", "active"):
+                self._send_instruction(ins)
+
+    def shutdown(self) -> None:
+        """Stop a patrol this station started (the server is going down)."""
+        with self._lock:
+            if self.patrol is not None and self.patrol.running:
+                self.patrol.stop()
+
+
+BUTTONS_TURN = ("left", "straight", "right")
+EVENT_BUTTONS = {PatrolEvent.STOP: "stop", PatrolEvent.RESUME: "resume", PatrolEvent.RETURN_HOME: "return_home"}
