@@ -133,7 +133,7 @@ def test_unreadable_image_and_model(workspace, capsys, tmp_path):
     assert not (tmp_path / "r").exists()
 
 
-def test_non_finite_or_missing_labels(workspace, capsys, tmp_path):
+def test_non_finite_label_refused_empty_label_skipped(workspace, capsys, tmp_path):
     _, _, runs = workspace
     test = write_test_folder(tmp_path / "t", n=3)
     text = (test / "labels.csv").read_text().splitlines()
@@ -145,5 +145,8 @@ def test_non_finite_or_missing_labels(workspace, capsys, tmp_path):
     assert f"{test / 'labels.csv'} line 3: translation 'nan' is not a finite number" in capsys.readouterr().err
     row[header.index("translation")] = ""
     (test / "labels.csv").write_text("\n".join([text[0], text[1], ",".join(row), text[3]]) + "\n")
-    assert main(["evaluate", "--data", str(test), "--models", str(runs[-1]), "--out", str(tmp_path / "r")]) == 2
-    assert "line 3: translation is empty" in capsys.readouterr().err
+    assert main(["evaluate", "--data", str(test), "--models", str(runs[1]), "--out", str(tmp_path / "r"),
+                 "--overlays", "0", "--no-progress"]) == 0
+    report = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    assert report["counts"]["translation_labels"] == 2 and report["models"][0]["table"]["n_t"] == 2
+    assert not (tmp_path / "r" / "overlays").exists()

@@ -1,9 +1,10 @@
 """Test folders for evaluation: image paths and labels from each folder's labels.csv.
 
 A dataset folder (written by the auto-labeler) holds ``labels.csv`` with at least the
-columns ``image`` (path of a 4:1 view relative to the folder), ``direction`` (may be
-empty), ``translation`` and ``road_width_frac`` (optional column, may be empty). Empty
-cells of optional columns become NaN; NaN or inf written out is refused.
+columns ``image`` (path of a 4:1 view relative to the folder), ``direction`` and
+``translation``, and optionally ``road_width_frac`` (the format of
+:mod:`uavpatrol.labeling.writer`). An empty cell means the sample has no such label and
+becomes NaN (excluded from that label's metrics); NaN or inf written out is refused.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ from uavpatrol.errors import UserError
 from uavpatrol.evaluation.metrics import Labels
 
 REQUIRED_COLUMNS = ("image", "direction", "translation")
-OPTIONAL_COLUMNS = ("direction", "road_width_frac")
-"""Label columns whose empty cells mean "no label" (NaN); empty cells elsewhere are errors."""
+LABEL_VALUE_COLUMNS = ("direction", "translation", "road_width_frac")
+"""Numeric columns; an empty cell means "no such label" (NaN) (labeling.writer's format)."""
 
 
 @dataclass(frozen=True)
@@ -37,11 +38,8 @@ class TestSet:
 
 
 def _value(text: str | None, csv_path: Path, line: int, column: str) -> float:
-    """A finite number, or NaN for an empty cell of an optional column; UserError otherwise."""
+    """A finite number, or NaN for an empty cell; UserError for anything else."""
     if text is None or text.strip() == "":
-        if column not in OPTIONAL_COLUMNS:
-            raise UserError(f"{csv_path} line {line}: {column} is empty; every sample needs a {column} label "
-                            "(fix the row or relabel the recording)")
         return math.nan
     try:
         value = float(text)
@@ -49,7 +47,7 @@ def _value(text: str | None, csv_path: Path, line: int, column: str) -> float:
         value = math.nan
     if not math.isfinite(value):
         raise UserError(f"{csv_path} line {line}: {column} {text!r} is not a finite number; "
-                        "fix the row or relabel the recording")
+                        "fix the row (leave the cell empty for no label) or relabel the recording")
     return value
 
 
@@ -71,7 +69,7 @@ def read_folder(folder) -> tuple[list[Path], np.ndarray]:
         paths, values = [], []
         for line, row in enumerate(reader, start=2):
             paths.append(folder / row["image"])
-            values.append([_value(row.get(c), csv_path, line, c) for c in ("direction", "translation", "road_width_frac")])
+            values.append([_value(row.get(c), csv_path, line, c) for c in LABEL_VALUE_COLUMNS])
     if not paths:
         raise UserError(f"{csv_path} holds no samples; pass a labelled dataset folder")
     absent = [p for p in paths if not p.is_file()]
