@@ -109,6 +109,13 @@ def test_missing_labels_csv(workspace, capsys):
     assert f"{root / 'empty' / 'labels.csv'} does not exist" in err and "dataset folder" in err
 
 
+def test_repeated_folder(workspace, capsys):
+    root, test, runs = workspace
+    assert main(["evaluate", "--data", str(test), str(test) + "/", "--models", str(runs[0]),
+                 "--out", str(root / "r")]) == 2
+    assert "is given twice" in capsys.readouterr().err
+
+
 def test_missing_image(workspace, capsys, tmp_path):
     _, _, runs = workspace
     test = write_test_folder(tmp_path / "t", n=3)

@@ -80,7 +80,11 @@ def read_folder(folder) -> tuple[list[Path], np.ndarray]:
 
 
 def load_test_set(folders) -> TestSet:
-    """All samples of ``folders`` (a list of dataset folders)."""
+    """All samples of ``folders`` (a list of dataset folders); UserError for a repeated folder."""
+    resolved = [Path(f).resolve() for f in folders]
+    for i, folder in enumerate(resolved):
+        if folder in resolved[:i]:
+            raise UserError(f"test folder {folders[i]} is given twice; give each recording once")
     paths, values = [], []
     for folder in folders:
         p, v = read_folder(folder)
