@@ -1,0 +1,177 @@
+"""Labelling many videos: worker processes on one machine, or tasks on a Ray cluster.
+
+A job is one video and its initial navigator box; its output is ``OUT/<name>/``, a
+dataset folder that appears only when the video is finished (see
+:mod:`uavpatrol.labeling.writer`). Restarting the same command after a crash or a kill
+skips finished videos and redoes the others, so nothing is lost or done twice.
+
+Where boxes come from, for a folder of videos: ``VIDEO.box`` next to a video (one line
+``X,Y,W,H``), else a ``truth.csv`` in the video's folder (simulator footage, first row).
+A manifest CSV (columns ``video, box_x, box_y, box_w, box_h``; paths relative to the
+manifest) lists videos and boxes explicitly.
+
+Ray (``pip install 'uavpatrol[cluster]'``) runs the same jobs as remote tasks; every node
+must see the input and output paths (a shared file system).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import shutil
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from uavpatrol.errors import UserError
+from uavpatrol.fileio import atomic_write_json
+from uavpatrol.labeling.pipeline import LabelConfig, label_video
+from uavpatrol.labeling.truth import first_box
+from uavpatrol.labeling.writer import is_finished, read_table
+
+VIDEO_SUFFIXES = (".mp4", ".mov", ".avi", ".mkv", ".m4v")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One video to label: source, first-frame box ``(x, y, w, h)`` [px], output folder."""
+
+    video: str
+    box: tuple[float, float, float, float]
+    out_dir: str
+
+
+def parse_box(text: str, where: str) -> tuple[float, float, float, float]:
+    """``X,Y,W,H`` -> four floats; UserError naming ``where`` otherwise."""
+    try:
+        values = tuple(float(v) for v in text.replace(" ", "").split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 4:
+        raise UserError(f"{where}: box {text.strip()!r} is not X,Y,W,H (four numbers, pixels)")
+    return values
+
+
+def _name(video: Path, root: Path) -> str:
+    relative = video.relative_to(root)
+    parts = list(relative.parent.parts) + ([] if video.stem == "video" and relative.parent.parts else [video.stem])
+    return "__".join(parts) or video.stem
+
+
+def discover(input_path, out_root) -> list[Job]:
+    """Jobs for a folder of videos or a manifest CSV (see the module docstring)."""
+    input_path, out_root = Path(input_path), Path(out_root)
+    jobs = []
+    if input_path.is_file():
+        for number, row in enumerate(read_table(input_path), start=2):
+            if "video" not in row:
+                raise UserError(f"{input_path} needs a 'video' column (and box_x, box_y, box_w, box_h)")
+            video = (input_path.parent / row["video"]).resolve()
+            box = parse_box(",".join(row.get(c, "") for c in ("box_x", "box_y", "box_w", "box_h")),
+                            f"{input_path}, line {number}")
+            jobs.append(Job(str(video), box, str(out_root / _name(video, video.parent))))
+    elif input_path.is_dir():
+        videos = sorted(p for p in input_path.rglob("*") if p.suffix.lower() in VIDEO_SUFFIXES and p.is_file())
+        for video in videos:
+            box_file = video.with_suffix(".box")
+            if box_file.is_file():
+                box = parse_box(box_file.read_text(), str(box_file))
+            elif (video.parent / "truth.csv").is_file():
+                box = first_box(video.parent / "truth.csv")
+            else:
+                raise UserError(f"no box for {video}: write X,Y,W,H into {box_file.name} beside it "
+                                "or give a manifest CSV")
+            jobs.append(Job(str(video), box, str(out_root / _name(video, input_path))))
+    else:
+        raise UserError(f"{input_path} does not exist; give a folder of videos or a manifest CSV")
+    if not jobs:
+        raise UserError(f"no videos ({', '.join(VIDEO_SUFFIXES)}) found in {input_path}")
+    names = [job.out_dir for job in jobs]
+    if len(set(names)) != len(names):
+        raise UserError("two videos map to the same output folder name; rename one of them")
+    return jobs
+
+
+def label_job(job: Job, config: LabelConfig) -> dict:
+    """Label one job (in a worker); a dict of its outcome, never raising for bad input."""
+    import cv2
+
+    cv2.setNumThreads(1)
+    started = time.perf_counter()
+    try:
+        summary = label_video(job.video, job.box, job.out_dir, config)
+    except UserError as exc:
+        return {"video": job.video, "out_dir": job.out_dir, "status": "failed", "message": str(exc),
+                "labelled": 0, "frames": 0, "seconds": round(time.perf_counter() - started, 3)}
+    return {"video": job.video, "out_dir": job.out_dir, "status": summary.status, "message": summary.message,
+            "labelled": summary.labelled, "frames": summary.frames, "seconds": round(summary.seconds, 3)}
+
+
+def _remove_stale_partials(job: Job) -> None:
+    out = Path(job.out_dir)
+    for stale in out.parent.glob(f"{out.name}.partial-*"):
+        shutil.rmtree(stale, ignore_errors=True)
+
+
+def _run_local(jobs, config, workers: int, report):
+    if workers == 1:
+        for job in jobs:
+            report(label_job(job, config))
+        return
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(workers) as pool:
+        for result in pool.imap_unordered(_label_job_star, [(job, config) for job in jobs]):
+            report(result)
+
+
+def _label_job_star(args):
+    return label_job(*args)
+
+
+def _run_ray(jobs, config, address: str, report):
+    try:
+        import ray
+    except ImportError:
+        raise UserError("--ray needs the ray package: pip install 'uavpatrol[cluster]' "
+                        "(or run without --ray to use local worker processes)") from None
+    ray.init(address=address or None, ignore_reinit_error=True)
+    remote = ray.remote(label_job)
+    pending = [remote.remote(job, config) for job in jobs]
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        report(ray.get(done[0]))
+
+
+def run_batch(input_path, out_root, config: LabelConfig = LabelConfig(), workers: int = 2,
+              ray_address: str | None = None, log=None) -> dict:
+    """Label every job of ``input_path`` into ``out_root``; skip finished ones.
+
+    Returns the summary also written to ``out_root/batch.json``: per-video outcomes and
+    counts (``done``, ``skipped_finished``, ``failed``). ``log(line)`` receives progress.
+    """
+    if workers < 1:
+        raise UserError(f"--workers must be at least 1, got {workers}")
+    log = log or (lambda line: print(line, file=sys.stderr, flush=True))
+    out_root = Path(out_root)
+    jobs = discover(input_path, out_root)
+    todo = [job for job in jobs if not is_finished(job.out_dir)]
+    log(f"{len(jobs)} videos, {len(jobs) - len(todo)} already finished, {len(todo)} to label")
+    for job in todo:
+        _remove_stale_partials(job)
+    results = []
+
+    def report(result):
+        results.append(result)
+        log(f"[{len(results)}/{len(todo)}] {result['status']}: {result['video']} -> {result['labelled']} labels"
+            + (f" ({result['message']})" if result["message"] else ""))
+
+    if todo:
+        if ray_address is not None:
+            _run_ray(todo, config, ray_address, report)
+        else:
+            _run_local(todo, config, min(workers, len(todo)), report)
+    summary = {"input": str(input_path), "method": config.method, "jobs": [asdict(j) for j in jobs],
+               "results": results, "done": sum(r["status"] != "failed" for r in results),
+               "skipped_finished": len(jobs) - len(todo), "failed": sum(r["status"] == "failed" for r in results)}
+    atomic_write_json(out_root / "batch.json", summary)
+    return summary
