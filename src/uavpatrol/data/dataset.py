@@ -1,0 +1,146 @@
+"""Labeled recordings on disk -> in-memory arrays.
+
+One folder = one recording: ``DIR/labels.csv`` with columns ``frame``, ``image`` (path
+relative to DIR of a 4:1 view, usually 400x100), ``direction`` (empty = no direction
+label: a translation-only sample), ``translation``, ``road_width_frac`` (may be empty),
+and quality columns that are ignored. Labels follow geometry.conventions.
+
+Every view is read once, passed through :func:`uavpatrol.data.preprocess.resize_view`
+and kept as uint8 (100, 400, 3): ~120 kB a frame, so ten thousand frames take 1.2 GB.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from uavpatrol.data.preprocess import resize_view
+from uavpatrol.errors import UserError
+
+LABELS_FILE = "labels.csv"
+REQUIRED_COLUMNS = ("frame", "image", "direction", "translation")
+HISTOGRAM_BINS = np.linspace(-1.0, 1.0, 21)
+
+
+@dataclass
+class Recording:
+    """One labeled folder. Arrays have one row per frame (N)."""
+
+    name: str
+    frames: np.ndarray
+    """(N,) int frame numbers."""
+    views: np.ndarray
+    """(N, 100, 400, 3) uint8 BGR."""
+    direction: np.ndarray
+    """(N,) float32 in [-1, 1]; NaN where the frame has no direction label."""
+    translation: np.ndarray
+    """(N,) float32 in [-1, 1]."""
+    road_width_frac: np.ndarray
+    """(N,) float32 road width / view width; NaN where unknown."""
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+
+def _parse_label(text: str, row: int, column: str, labels: Path, allow_empty: bool) -> float:
+    text = (text or "").strip()
+    if text == "":
+        if allow_empty:
+            return math.nan
+        raise UserError(f"{labels}, row {row}: column '{column}' is empty; every frame needs a {column} label "
+                        "(re-run the labeler or drop the row)")
+    try:
+        value = float(text)
+    except ValueError:
+        raise UserError(f"{labels}, row {row}: {column} {text!r} is not a number; fix or drop the row") from None
+    if not math.isfinite(value):
+        hint = "leave the cell empty for a frame without a direction label" if allow_empty else "fix or drop the row"
+        raise UserError(f"{labels}, row {row}: {column} is {text!r}; {hint}")
+    if column in ("direction", "translation") and not -1.0 <= value <= 1.0:
+        raise UserError(f"{labels}, row {row}: {column} {value} lies outside [-1, 1]; fix or drop the row")
+    return value
+
+
+def read_image(path: Path) -> np.ndarray:
+    """A BGR uint8 image; UserError naming the file if it is missing or unreadable."""
+    if not path.is_file():
+        raise UserError(f"image {path} does not exist; restore it or drop its row from {LABELS_FILE}")
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        raise UserError(f"image {path} cannot be read as an image; replace it or drop its row from {LABELS_FILE}")
+    return image
+
+
+def load_recording(folder) -> Recording:
+    """Read one labeled folder; UserError naming the file for any problem in it."""
+    folder = Path(folder)
+    labels = folder / LABELS_FILE
+    if not labels.is_file():
+        raise UserError(f"{folder} has no {LABELS_FILE}; give folders written by the auto-labeler")
+    with open(labels, newline="") as f:
+        reader = csv.DictReader(f)
+        missing = [c for c in REQUIRED_COLUMNS if c not in (reader.fieldnames or [])]
+        if missing:
+            raise UserError(f"{labels} lacks column(s) {', '.join(missing)}; expected at least "
+                            f"{', '.join(REQUIRED_COLUMNS)}")
+        rows = list(reader)
+    if not rows:
+        raise UserError(f"{labels} has no rows; label some frames first")
+    frames, views, direction, translation, width = [], [], [], [], []
+    for i, row in enumerate(rows, start=2):
+        try:
+            frames.append(int(row["frame"]))
+        except ValueError:
+            raise UserError(f"{labels}, row {i}: frame {row['frame']!r} is not an integer; fix or drop the row") from None
+        direction.append(_parse_label(row["direction"], i, "direction", labels, allow_empty=True))
+        translation.append(_parse_label(row["translation"], i, "translation", labels, allow_empty=False))
+        width.append(_parse_label(row.get("road_width_frac", ""), i, "road_width_frac", labels, allow_empty=True))
+        views.append(resize_view(read_image(folder / row["image"])))
+    return Recording(
+        name=str(folder), frames=np.asarray(frames), views=np.stack(views),
+        direction=np.asarray(direction, np.float32), translation=np.asarray(translation, np.float32),
+        road_width_frac=np.asarray(width, np.float32),
+    )
+
+
+def load_recordings(folders) -> list[Recording]:
+    """Read several folders; UserError for a repeated folder or none at all."""
+    folders = [Path(f) for f in folders]
+    if not folders:
+        raise UserError("no dataset folders given; pass one or more labeled folders with --data")
+    seen = set()
+    for f in folders:
+        key = f.resolve()
+        if key in seen:
+            raise UserError(f"dataset folder {f} is given twice; give each recording once")
+        seen.add(key)
+    return [load_recording(f) for f in folders]
+
+
+def histogram(values: np.ndarray) -> list[int]:
+    """Counts of finite ``values`` in 20 bins of width 0.1 over [-1, 1]."""
+    finite = values[np.isfinite(values)]
+    return np.histogram(finite, bins=HISTOGRAM_BINS)[0].astype(int).tolist()
+
+
+def data_statistics(recordings: list[Recording]) -> dict:
+    """Counts and label histograms (JSON-able) of a list of recordings."""
+    if not recordings:
+        return {"recordings": [], "frames": 0, "with_direction": 0, "translation_only": 0}
+    direction = np.concatenate([r.direction for r in recordings])
+    translation = np.concatenate([r.translation for r in recordings])
+    has_direction = np.isfinite(direction)
+    return {
+        "recordings": [{"name": r.name, "frames": len(r)} for r in recordings],
+        "frames": int(len(direction)),
+        "with_direction": int(has_direction.sum()),
+        "translation_only": int((~has_direction).sum()),
+        "histogram_bins": HISTOGRAM_BINS.round(6).tolist(),
+        "direction_histogram": histogram(direction),
+        "translation_histogram": histogram(translation),
+    }

@@ -1,0 +1,36 @@
+"""Mixture negative log-likelihood (torch) for fixed-sigma Gaussian mixtures, masked.
+
+For a label d and components (phi_k = softmax(logits)_k, mu_k, sigma):
+
+    nll(d) = -log sum_k phi_k N(d; mu_k, sigma^2)
+           = -logsumexp_k(log phi_k - (d - mu_k)^2 / (2 sigma^2)) + log(sigma sqrt(2 pi))
+
+Samples without a direction label (mask false; their label may be NaN) contribute
+nothing, not even a gradient: their label is replaced before any arithmetic and their
+term is multiplied by an exact zero. (The authors' loss was not masked: a bug.)
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+
+def mixture_nll(logits: torch.Tensor, means: torch.Tensor, target: torch.Tensor, sigma: float) -> torch.Tensor:
+    """Per-sample NLL (B,) of ``target`` (B,) under mixtures ``logits``/``means`` (B, n)."""
+    log_phi = torch.log_softmax(logits, dim=1)
+    z = (target[:, None] - means) / sigma
+    return -torch.logsumexp(log_phi - 0.5 * z * z, dim=1) + math.log(sigma * math.sqrt(2 * math.pi))
+
+
+def masked_mixture_nll(logits: torch.Tensor, means: torch.Tensor, target: torch.Tensor, mask: torch.Tensor,
+                       sigma: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """(sum of NLL over masked-in samples, their count) — both scalars.
+
+    ``mask`` (B,) bool: True where the sample carries a direction label.
+    """
+    safe_target = torch.where(mask, target, torch.zeros_like(target))
+    per_sample = mixture_nll(logits, means, safe_target, sigma)
+    weight = mask.to(per_sample.dtype)
+    return (per_sample * weight).sum(), weight.sum()

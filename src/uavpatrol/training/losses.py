@@ -1,0 +1,116 @@
+"""Training losses: raw model outputs + labels -> a scalar to minimise, plus sums for logs.
+
+Every loss returns a :class:`LossTerms`: the batch loss (for the gradient) and, per term,
+the sum over the batch and the number of samples it covers, so that epoch and
+validation means (and their all-reduce across DDP ranks) are exact.
+
+* :class:`MixtureLoss` (UAVPatrolNet, DroNet, resnet6): mixture NLL with the model's fixed
+  sigma, masked to samples with a direction label, + MSE on translation when the model
+  has a translation output; weights 1:1 by default (the authors').
+* :class:`TrailNetLoss`: per head, cross-entropy on binned labels, minus an entropy bonus,
+  plus a penalty on the probability of the side opposite to the label.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+
+from uavpatrol.models.mixture_loss import masked_mixture_nll
+
+
+@dataclass(frozen=True)
+class LossConfig:
+    direction_weight: float = 1.0
+    translation_weight: float = 1.0
+    trailnet_entropy_weight: float = 0.1
+    trailnet_opposite_weight: float = 0.5
+
+    def __post_init__(self):
+        for name in ("direction_weight", "translation_weight", "trailnet_entropy_weight", "trailnet_opposite_weight"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+
+
+@dataclass
+class LossTerms:
+    loss: torch.Tensor
+    """Scalar to back-propagate: sum_t weight_t * sum_t / max(count_t, 1)."""
+    sums: dict[str, torch.Tensor]
+    counts: dict[str, torch.Tensor]
+
+
+def combine(sums: dict, counts: dict, weights: dict) -> torch.Tensor:
+    """Weighted sum of per-term means (an empty term counts 0)."""
+    total = torch.zeros(())
+    for name, s in sums.items():
+        total = total + weights[name] * s / counts[name].clamp(min=1)
+    return total
+
+
+class MixtureLoss:
+    def __init__(self, sigma: float, config: LossConfig):
+        self.sigma = sigma
+        self.weights = {"direction": config.direction_weight, "translation": config.translation_weight}
+
+    def __call__(self, outputs: dict, direction: torch.Tensor, has_direction: torch.Tensor,
+                 translation: torch.Tensor) -> LossTerms:
+        """``outputs`` raw model outputs; labels (B,) float, ``has_direction`` (B,) bool."""
+        d_sum, d_count = masked_mixture_nll(outputs["mixture_logits"], outputs["mixture_means"], direction,
+                                            has_direction, self.sigma)
+        sums, counts = {"direction": d_sum}, {"direction": d_count}
+        if "translation" in outputs:
+            sums["translation"] = ((outputs["translation"] - translation) ** 2).sum()
+            counts["translation"] = torch.tensor(float(len(translation)), device=translation.device)
+        return LossTerms(combine(sums, counts, self.weights), sums, counts)
+
+
+def bin_labels(values: torch.Tensor, threshold: float) -> torch.Tensor:
+    """Class per label: 0 below -threshold, 2 above +threshold, 1 in between (long, (B,))."""
+    classes = torch.ones_like(values, dtype=torch.long)
+    classes = torch.where(values < -threshold, torch.zeros_like(classes), classes)
+    return torch.where(values > threshold, torch.full_like(classes, 2), classes)
+
+
+def trailnet_head_loss(logits: torch.Tensor, classes: torch.Tensor, entropy_weight: float,
+                       opposite_weight: float) -> torch.Tensor:
+    """Per-sample loss (B,): CE - entropy_weight * H(p) + opposite_weight * p[opposite side]."""
+    log_p = torch.log_softmax(logits, dim=1)
+    p = log_p.exp()
+    ce = F.nll_loss(log_p, classes, reduction="none")
+    entropy = -(p * log_p).sum(dim=1)
+    opposite = torch.where(classes == 0, p[:, 2], torch.where(classes == 2, p[:, 0], torch.zeros_like(p[:, 0])))
+    return ce - entropy_weight * entropy + opposite_weight * opposite
+
+
+class TrailNetLoss:
+    def __init__(self, direction_bin: float, translation_bin: float, config: LossConfig):
+        self.direction_bin = direction_bin
+        self.translation_bin = translation_bin
+        self.entropy_weight = config.trailnet_entropy_weight
+        self.opposite_weight = config.trailnet_opposite_weight
+        self.weights = {"direction": config.direction_weight, "translation": config.translation_weight}
+
+    def __call__(self, outputs: dict, direction: torch.Tensor, has_direction: torch.Tensor,
+                 translation: torch.Tensor) -> LossTerms:
+        safe_direction = torch.where(has_direction, direction, torch.zeros_like(direction))
+        d = trailnet_head_loss(outputs["direction_logits"], bin_labels(safe_direction, self.direction_bin),
+                               self.entropy_weight, self.opposite_weight)
+        mask = has_direction.to(d.dtype)
+        t = trailnet_head_loss(outputs["translation_logits"], bin_labels(translation, self.translation_bin),
+                               self.entropy_weight, self.opposite_weight)
+        sums = {"direction": (d * mask).sum(), "translation": t.sum()}
+        counts = {"direction": mask.sum(), "translation": torch.tensor(float(len(t)), device=t.device)}
+        return LossTerms(combine(sums, counts, self.weights), sums, counts)
+
+
+def build_loss(model_name: str, model_args: dict, config: LossConfig):
+    """The loss that trains model ``model_name`` built with ``model_args``."""
+    if model_name == "trailnet":
+        from uavpatrol.models.trailnet import DIRECTION_BIN, TRANSLATION_BIN
+
+        return TrailNetLoss(model_args.get("direction_bin", DIRECTION_BIN),
+                            model_args.get("translation_bin", TRANSLATION_BIN), config)
+    return MixtureLoss(model_args["sigma"], config)

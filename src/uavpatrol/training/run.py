@@ -1,0 +1,200 @@
+"""A training run: labeled folders -> RUN/{config.json, last.pt, best.pt, log.csv, tensorboard/}.
+
+Running the same command again on the same RUN continues from ``last.pt``: the epoch
+counter, weights, optimizer state and best-so-far come back, and since every random draw
+of an epoch is a function of (seed, epoch) (shuffle, augmentation, dropout), the resumed
+run produces the same weights as one that was never stopped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from uavpatrol.data.augment import AugmentConfig
+from uavpatrol.data.batches import LabeledViews
+from uavpatrol.data.dataset import data_statistics, load_recordings
+from uavpatrol.data.split import split_by_recording
+from uavpatrol.errors import UserError
+from uavpatrol.fileio import atomic_write_json
+from uavpatrol.models import registry
+from uavpatrol.training import distributed
+from uavpatrol.training.checkpoint import BEST, LAST, model_from_checkpoint, read_checkpoint, save_checkpoint
+from uavpatrol.training.engine import EpochTotals, evaluate, train_one_epoch
+from uavpatrol.training.logs import EpochLog
+from uavpatrol.training.losses import LossConfig, build_loss
+
+RESUMABLE_CHANGES = ("epochs", "device", "threads", "progress")
+"""Settings that may differ between a run and its resumption."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything a run depends on (saved in RUN/config.json and in each checkpoint)."""
+
+    data: tuple[str, ...]
+    out: str
+    model: str = "uavpatrolnet"
+    model_args: dict = field(default_factory=dict)
+    val_data: tuple[str, ...] = ()
+    val_fraction: float = 0.2
+    epochs: int = 250
+    batch_size: int = 5
+    lr: float = 1e-4
+    seed: int = 0
+    device: str = "auto"
+    threads: int | None = None
+    progress: bool = True
+    loss: LossConfig = LossConfig()
+    augment: AugmentConfig = AugmentConfig()
+
+    def __post_init__(self):
+        if not self.data:
+            raise UserError("no training data; pass one or more labeled folders with --data")
+        if self.model not in registry.model_names():
+            raise UserError(f"unknown model {self.model!r}; choose from {', '.join(registry.model_names())}")
+        if self.epochs < 1 or self.batch_size < 2:
+            raise UserError(f"--epochs must be >= 1 and --batch-size >= 2 (batch norm), got {self.epochs}, "
+                            f"{self.batch_size}")
+        if not self.lr > 0:
+            raise UserError(f"--lr must be positive, got {self.lr}")
+        if self.threads is not None and self.threads < 1:
+            raise UserError(f"--threads must be >= 1, got {self.threads}")
+        try:
+            registry.build_config(self.model, **self.model_args)
+        except (ValueError, TypeError) as exc:
+            raise UserError(f"bad --model-arg for {self.model}: {exc}") from exc
+
+    def to_dict(self) -> dict:
+        return json.loads(json.dumps(dataclasses.asdict(self)))
+
+
+def epoch_seed(seed: int, epoch: int) -> int:
+    return (seed * 1_000_003 + epoch * 7_919) % (2**63)
+
+
+def _index_batches(indices: list[int], batch_size: int) -> list[list[int]]:
+    """Consecutive batches; a last batch of one sample is dropped (batch norm needs two)."""
+    batches = [indices[i:i + batch_size] for i in range(0, len(indices), batch_size)]
+    return [b for b in batches if len(b) >= 2]
+
+
+def _check_resume(ckpt: dict, config: TrainConfig, path: Path) -> None:
+    saved, now = ckpt["config"], config.to_dict()
+    changed = sorted(k for k in now if k not in RESUMABLE_CHANGES and saved.get(k) != now[k])
+    if changed:
+        raise UserError(f"{path} was started with other settings ({', '.join(changed)} differ); rerun the same "
+                        "command to resume it, or choose a new --out folder")
+
+
+def train(config: TrainConfig) -> dict:
+    """Train (or resume) the run described by ``config``; returns a summary dict."""
+    ctx = distributed.setup(config.device)
+    try:
+        return _train(config, ctx)
+    finally:
+        distributed.teardown(ctx)
+
+
+def _train(config: TrainConfig, ctx: distributed.DistContext) -> dict:
+    if config.threads is not None:
+        torch.set_num_threads(config.threads)
+    run_dir = Path(config.out)
+    if ctx.is_main:
+        run_dir.mkdir(parents=True, exist_ok=True)
+    recordings = load_recordings(config.data)
+    if config.val_data:
+        train_recs, val_recs = recordings, load_recordings(config.val_data)
+    else:
+        train_recs, val_recs = split_by_recording(recordings, config.val_fraction, config.seed)
+    stats = {"train": data_statistics(train_recs), "validation": data_statistics(val_recs)}
+    train_set, val_set = LabeledViews(train_recs), LabeledViews(val_recs)
+    if len(train_set) < 2:
+        raise UserError("the training set holds fewer than two frames; give more labeled data")
+
+    torch.manual_seed(config.seed)
+    model = registry.build(config.model, **config.model_args)
+    args = registry.model_args(model)
+    loss_fn = build_loss(config.model, args, config.loss)
+    model.to(ctx.device)
+    optimizer = torch.optim.NAdam(model.parameters(), lr=config.lr)
+    start_epoch, best_loss, best_epoch = 0, math.inf, 0
+    last_path = run_dir / LAST
+    if last_path.exists():
+        ckpt = read_checkpoint(last_path)
+        model_from_checkpoint(ckpt, last_path, expected_model=config.model)
+        _check_resume(ckpt, config, last_path)
+        model.load_state_dict(ckpt["model_state"])
+        optimizer.load_state_dict(ckpt["optimizer_state"])
+        start_epoch, best_loss, best_epoch = ckpt["epoch"], ckpt["best_val_loss"], ckpt["best_epoch"]
+    summary = {"run": str(run_dir), "model": config.model, "start_epoch": start_epoch, "epochs": config.epochs,
+               "world_size": ctx.world_size, "train_frames": len(train_set), "val_frames": len(val_set)}
+    if start_epoch >= config.epochs:
+        return {**summary, "best_val_loss": best_loss, "best_epoch": best_epoch, "history": []}
+
+    net = model
+    if ctx.distributed:
+        net = torch.nn.parallel.DistributedDataParallel(
+            model, device_ids=[ctx.device.index] if ctx.device.type == "cuda" else None)
+    if ctx.is_main:
+        atomic_write_json(run_dir / "config.json", {
+            "config": config.to_dict(), "model_name": config.model, "model_args": args,
+            "world_size": ctx.world_size, "data_stats": stats})
+    log = EpochLog(run_dir, start_epoch) if ctx.is_main else None
+    sampler = torch.utils.data.DistributedSampler(train_set, num_replicas=ctx.world_size, rank=ctx.rank,
+                                                  shuffle=True, seed=config.seed)
+    val_indices = list(range(ctx.rank, len(val_set), ctx.world_size))
+    weights = {"direction": config.loss.direction_weight, "translation": config.loss.translation_weight}
+    history = []
+    for epoch in range(start_epoch + 1, config.epochs + 1):
+        started = time.perf_counter()
+        sampler.set_epoch(epoch)
+        torch.manual_seed(epoch_seed(config.seed, epoch) + ctx.rank)
+        index_batches = _index_batches(list(sampler), config.batch_size)
+        batches = (train_set.batch(b, config.augment, config.seed, epoch) for b in index_batches)
+        bar = tqdm(total=len(index_batches), desc=f"epoch {epoch}/{config.epochs}", unit="batch",
+                   disable=not (config.progress and ctx.is_main), leave=False)
+        def step(loss_value, bar=bar):
+            bar.update(1)
+            bar.set_postfix(loss=f"{loss_value:.4f}")
+        train_totals = train_one_epoch(net, loss_fn, optimizer, batches, ctx.device, step)
+        bar.close()
+        train_totals.all_reduce()
+        val_totals = EpochTotals()
+        if len(val_set):
+            val_batches = (val_set.batch(val_indices[i:i + 64]) for i in range(0, len(val_indices), 64))
+            val_totals = evaluate(model, loss_fn, val_batches, ctx.device)
+            val_totals.all_reduce()
+        train_means = train_totals.means(weights)
+        val_means = val_totals.means(weights) if len(val_set) else {}
+        selection = val_means.get("loss", train_means["loss"])
+        improved = selection < best_loss
+        if improved:
+            best_loss, best_epoch = selection, epoch
+        seconds = time.perf_counter() - started
+        row = {"epoch": epoch, "lr": config.lr, "seconds": round(seconds, 3), "best": int(improved),
+               "samples_per_s": round(train_totals.samples / seconds, 2),
+               **{f"train_{k}": v for k, v in train_means.items()}, **{f"val_{k}": v for k, v in val_means.items()}}
+        history.append(row)
+        if ctx.is_main:
+            log.write(row)
+            ckpt = {"model_name": config.model, "model_args": args, "model_state": model.state_dict(),
+                    "config": config.to_dict(), "data_stats": stats, "epoch": epoch,
+                    "optimizer_state": optimizer.state_dict(), "best_val_loss": best_loss, "best_epoch": best_epoch}
+            if improved:
+                save_checkpoint(run_dir / BEST, ckpt)
+            save_checkpoint(last_path, ckpt)
+            print(f"epoch {epoch}/{config.epochs}: train loss {train_means['loss']:.4f}"
+                  + (f", val loss {val_means['loss']:.4f}" if val_means else "")
+                  + f", {row['samples_per_s']:.1f} samples/s" + (" (best)" if improved else ""), flush=True)
+        ctx.barrier()
+    if log is not None:
+        log.close()
+    return {**summary, "best_val_loss": best_loss, "best_epoch": best_epoch, "history": history}
