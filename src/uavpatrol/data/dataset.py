@@ -66,13 +66,13 @@ def _parse_label(text: str, row: int, column: str, labels: Path, allow_empty: bo
     return value
 
 
-def read_image(path: Path) -> np.ndarray:
-    """A BGR uint8 image; UserError naming the file if it is missing or unreadable."""
+def read_image(path: Path, fix: str = f"restore it or drop its row from {LABELS_FILE}") -> np.ndarray:
+    """A BGR uint8 image; UserError naming the file (and ``fix``) if it is missing or unreadable."""
     if not path.is_file():
-        raise UserError(f"image {path} does not exist; restore it or drop its row from {LABELS_FILE}")
+        raise UserError(f"image {path} does not exist; {fix}")
     image = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if image is None:
-        raise UserError(f"image {path} cannot be read as an image; replace it or drop its row from {LABELS_FILE}")
+        raise UserError(f"image {path} cannot be read as an image; {fix}")
     return image
 
 

@@ -50,3 +50,50 @@ def export_onnx(model: nn.Module, path, extra_metadata: dict | None = None) -> P
     entry.key = METADATA_KEY
     entry.value = json.dumps(metadata, sort_keys=True)
     return atomic_write_bytes(path, proto.SerializeToString())
+
+
+PARITY_TOLERANCE = 1e-4
+
+
+def parity_max_diff(model: nn.Module, onnx_path, batch: int = 4, seed: int = 0) -> float:
+    """Largest |ONNX Runtime - PyTorch| over all raw outputs for random inputs in [0, 1]."""
+    import numpy as np
+
+    from uavpatrol.models.onnx_predictor import OnnxBackend
+
+    x = np.random.default_rng(seed).random((batch, *INPUT_SHAPE), dtype=np.float32)
+    with torch.no_grad():
+        expected = {k: v.numpy() for k, v in model.eval()(torch.from_numpy(x)).items()}
+    got = OnnxBackend(onnx_path)(x)
+    return max(float(np.abs(got[k] - expected[k]).max()) for k in expected)
+
+
+def export_checkpoint(checkpoint_path: Path, onnx_path: Path) -> tuple[Path, Path, float]:
+    """Export a RUN folder's best.pt (or a .pt) to ``onnx_path`` plus a model card
+    ``onnx_path.with_suffix('.json')``; returns (onnx, card, parity max diff).
+
+    Raises UserError for a foreign checkpoint, or if ONNX Runtime disagrees with PyTorch
+    by more than 1e-4.
+    """
+    from uavpatrol.errors import UserError
+    from uavpatrol.fileio import atomic_write_json
+    from uavpatrol.training.checkpoint import model_from_checkpoint, read_checkpoint, resolve_checkpoint_path
+
+    if onnx_path.suffix != ".onnx":
+        raise UserError(f"--out {onnx_path} must end in .onnx")
+    source = resolve_checkpoint_path(checkpoint_path)
+    ckpt = read_checkpoint(source)
+    model = model_from_checkpoint(ckpt, source)
+    training = {"source": str(source), "epoch": ckpt["epoch"], "best_val_loss": ckpt["best_val_loss"],
+                "best_epoch": ckpt["best_epoch"]}
+    export_onnx(model, onnx_path, {"training": training})
+    max_diff = parity_max_diff(model, onnx_path)
+    if max_diff > PARITY_TOLERANCE:
+        onnx_path.unlink()
+        raise UserError(f"ONNX Runtime disagrees with PyTorch by {max_diff:.2e} (> {PARITY_TOLERANCE}) for "
+                        f"{source}; the export was removed, please report this model")
+    card = {"model_name": ckpt["model_name"], "model_args": ckpt["model_args"], "onnx": onnx_path.name,
+            "training": training, "training_config": ckpt["config"], "data_stats": ckpt["data_stats"],
+            "onnx_parity_max_abs_diff": max_diff}
+    card_path = atomic_write_json(onnx_path.with_suffix(".json"), card)
+    return onnx_path, card_path, max_diff
