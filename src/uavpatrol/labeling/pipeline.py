@@ -249,6 +249,9 @@ def label_video(source_path, box, out_dir, config: LabelConfig = LabelConfig(), 
                     on_frame(k)
             if source.error:
                 status, message = "partial", source.error
+            elif source.frame_count and frames < source.frame_count:
+                status, message = "partial", (f"{source_path} ended after {frames} of its {source.frame_count} "
+                                              "frames: the file is truncated")
         except BaseException as exc:
             status, message = "interrupted", f"{type(exc).__name__}: {exc}"
             labeller.finish(frames - 1, f"labelling interrupted at frame {frames - 1}")
