@@ -18,8 +18,11 @@ import numpy as np
 from uavpatrol.errors import UserError
 from uavpatrol.sim import projection
 from uavpatrol.sim.generator import generate_road_network, junction_kind
+from uavpatrol.sim.geojson import read_geojson
 from uavpatrol.sim.ground import Ground, TiledGround
 from uavpatrol.sim.ground_cover import build_ground_cover
+from uavpatrol.sim.orthophoto import load_orthophoto
+from uavpatrol.sim.osm import read_osm_pbf, read_osm_xml
 from uavpatrol.sim.roads import RoadNetwork
 from uavpatrol.sim.tiles import TileDrawer
 
@@ -104,13 +107,10 @@ def _read_roads(path: Path):
     if not path.is_file():
         raise UserError(f"{path} is not a file; give a world seed or the path of an .osm, .osm.pbf or .geojson file")
     if name.endswith(".osm.pbf") or name.endswith(".pbf"):
-        from uavpatrol.sim.osm import read_osm_pbf
         return (*read_osm_pbf(path), "osm-pbf")
     if name.endswith(".osm"):
-        from uavpatrol.sim.osm import read_osm_xml
         return (*read_osm_xml(path), "osm-xml")
     if name.endswith(".geojson") or name.endswith(".json"):
-        from uavpatrol.sim.geojson import read_geojson
         return (*read_geojson(path), "geojson")
     raise UserError(f"{path}: unknown road file type; use .osm (OpenStreetMap XML), .osm.pbf or .geojson")
 
@@ -121,7 +121,6 @@ def imported_world(path, orthophoto: str | None = None, gsd_m: float | None = No
     network, origin, kind = _read_roads(path)
     details: dict = {"road_file": str(path)}
     if orthophoto is not None:
-        from uavpatrol.sim.orthophoto import load_orthophoto
         ground = load_orthophoto(Path(orthophoto), origin, gsd_m)
         details["orthophoto"] = ground.describe()
     else:
