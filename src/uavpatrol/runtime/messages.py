@@ -374,8 +374,8 @@ class Fault(_Message):
 @dataclass(frozen=True)
 class Operator(_Message):
     """From the station: ``action`` one of :data:`OPERATOR_ACTIONS`; for
-    ``instruction``, ``instruction`` is the instruction's text (see control.instructions)
-    and may be None to clear it. ``stop`` is honoured in any state."""
+    ``instruction``, ``instruction`` is the JSON of one instruction
+    (:func:`uavpatrol.control.instructions.instruction_from_dict`), or None to clear them all. ``stop`` is honoured in any state."""
 
     kind: ClassVar[str] = "operator"
     rate_hz: ClassVar[float | None] = None
@@ -388,7 +388,7 @@ class Operator(_Message):
         _floats_as_float(self)
         _text("action", self.action, OPERATOR_ACTIONS)
         if self.instruction is not None:
-            _text("instruction", self.instruction, max_len=200)
+            _text("instruction", self.instruction, max_len=4000)
         _number("time_s", self.time_s, 0.0)
 
 

@@ -1,0 +1,78 @@
+"""The replayable flight log: JSON lines, one runtime message per line after a header.
+
+Line 1 is the header ``{"log": "uavpatrol-flight", "version": 1, "link", "controller",
+"watchdog", "telemetry_period_s", "home_m", "instructions"}``: what
+:mod:`uavpatrol.runtime.replay` needs to rebuild the same :class:`~uavpatrol.runtime.pilot.Pilot`.
+Every following line is one message of :mod:`uavpatrol.runtime.messages` in the order the
+loop published it (per tick: operator, frame, prediction, telemetry, fault, command).
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from pathlib import Path
+
+from uavpatrol.errors import UserError
+from uavpatrol.fileio import ensure_writable_parent
+from uavpatrol.runtime.messages import Message, MessageError, decode_message
+
+LOG_FORMAT = "uavpatrol-flight"
+LOG_VERSION = 1
+FLUSH_EVERY = 20
+"""Lines between flushes: a crash loses at most about one second of a 10 Hz flight."""
+
+
+class FlightLogWriter:
+    """Appends messages to ``path``; use as a bus callback (:meth:`write`). Thread-safe."""
+
+    def __init__(self, path, header: dict):
+        self.path = Path(path)
+        ensure_writable_parent(self.path)
+        self._file = self.path.open("w", encoding="utf-8")
+        self._lock = threading.Lock()
+        self._pending = 0
+        self._file.write(json.dumps({"log": LOG_FORMAT, "version": LOG_VERSION, **header}, allow_nan=False) + "\n")
+        self._file.flush()
+
+    def write(self, message: Message) -> None:
+        with self._lock:
+            if self._file.closed:
+                return
+            self._file.write(message.to_json() + "\n")
+            self._pending += 1
+            if self._pending >= FLUSH_EVERY:
+                self._file.flush()
+                self._pending = 0
+
+    def close(self) -> None:
+        with self._lock:
+            if not self._file.closed:
+                self._file.close()
+
+
+def read_flight_log(path) -> tuple[dict, list[Message]]:
+    """``(header, messages)`` of a flight log; UserError naming the file and line when it
+    is not one (a torn last line, as left by a crash, is skipped)."""
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"cannot read flight log {path}: {exc}") from exc
+    if not lines:
+        raise UserError(f"flight log {path} is empty; give the log a `uavpatrol fly --log` run wrote")
+    try:
+        header = json.loads(lines[0])
+    except json.JSONDecodeError as exc:
+        raise UserError(f"{path}:1 is not a flight-log header ({exc})") from exc
+    if not isinstance(header, dict) or header.get("log") != LOG_FORMAT or header.get("version") != LOG_VERSION:
+        raise UserError(f"{path} is not a version-{LOG_VERSION} uavpatrol flight log")
+    messages = []
+    for number, line in enumerate(lines[1:], start=2):
+        try:
+            messages.append(decode_message(line))
+        except MessageError as exc:
+            if number == len(lines):
+                break
+            raise UserError(f"{path}:{number}: {exc}") from exc
+    return header, messages

@@ -1,0 +1,144 @@
+"""The decision of one tick: watchdog + controller + operator input -> one command. Pure.
+
+:class:`Pilot` is what the live loop (:mod:`uavpatrol.runtime.loop`) and the replay
+(:mod:`uavpatrol.runtime.replay`) share: given the same messages in the same order it
+returns the same commands, bit for bit, because it only ever reads the logged message
+values (never the link's or the network's raw numbers).
+
+Priority of the sources, highest first: operator ``stop`` (always holds; works in every
+state), the watchdog's failsafe (``return`` / ``land`` after a long silence), the
+watchdog's ``hold`` (stale frame, silent link), then the controller (patrolling,
+returning home on low battery / geofence, idle). Every command passes the controller's
+:func:`~uavpatrol.control.safety.clip_command` last.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+from uavpatrol.control import safety
+from uavpatrol.control.command import HOLD, Telemetry as ControlTelemetry
+from uavpatrol.control.config import ControllerConfig
+from uavpatrol.control.controller import ControlStep, PatrolController
+from uavpatrol.control.instructions import Instruction, InstructionQueue, instruction_from_dict
+from uavpatrol.control.state_machine import PatrolEvent, PatrolState
+from uavpatrol.models.decode import Prediction
+from uavpatrol.models.mixture import Mixture
+from uavpatrol.runtime.messages import Command, Operator, PredictionInfo, Telemetry
+from uavpatrol.runtime.watchdog import Watchdog, WatchdogConfig
+
+
+@dataclass(frozen=True)
+class TickResult:
+    command: Command
+    faults: tuple[tuple[str, str, str], ...]
+    """(fault kind, severity, detail) raised this tick."""
+    link_action: str | None
+    """``return`` or ``land`` when the drone must be handed to its autopilot now, else None."""
+    step: ControlStep | None
+    """The controller's decision (None while the operator stop or the watchdog overrides it)."""
+
+
+def prediction_from_info(info: PredictionInfo) -> Prediction:
+    """The controller's input rebuilt from the logged message (so replay sees the same numbers)."""
+    return Prediction(Mixture(list(info.weights), list(info.means), info.sigma), info.translation)
+
+
+class Pilot:
+    """Watchdog, controller and operator state of one flight."""
+
+    def __init__(self, controller_config: ControllerConfig, watchdog_config: WatchdogConfig,
+                 telemetry_period_s: float = 0.1, home_m=(0.0, 0.0), instructions: list[Instruction] = ()):
+        self.controller = PatrolController(controller_config, home_m)
+        self.watchdog = Watchdog(watchdog_config, telemetry_period_s)
+        self.stopped = False
+        self.started = False
+        for instruction in instructions:
+            self.controller.handle(instruction)
+
+    @property
+    def state(self) -> str:
+        """``stopped`` (operator), or the controller's patrol state."""
+        return "stopped" if self.stopped else self.controller.state.value
+
+    def operator(self, message: Operator) -> tuple[tuple[str, str, str], ...]:
+        """Apply one operator message; returns the fault records it gives. A bad instruction
+        is refused (``malformed_input``) and changes nothing."""
+        action = message.action
+        if action == "stop":
+            self.stopped = True
+            self.controller.handle(PatrolEvent.STOP, "operator")
+            return (("operator_stop", "warning", "operator stop: holding"),)
+        if action == "resume":
+            self.stopped = False
+            self.controller.handle(PatrolEvent.RESUME, "operator")
+            return (("operator_stop", "info", "operator resumed"),)
+        if action == "return":
+            self.controller.handle(PatrolEvent.RETURN_HOME, "operator")
+            return ()
+        if action == "land":
+            return (("failsafe_land", "info", "operator asked to land"),)
+        if message.instruction is None:
+            self.controller.instructions = InstructionQueue(self.controller.config)
+            return ()
+        try:
+            entry = json.loads(message.instruction)
+            if not isinstance(entry, dict):
+                raise ValueError("an instruction must be a JSON object")
+            self.controller.handle(instruction_from_dict(entry))
+        except (ValueError, TypeError) as exc:
+            return (("malformed_input", "warning", f"instruction refused: {exc}"),)
+        return ()
+
+    def tick(self, now_s: float, telemetry: Telemetry | None, frame_time_s: float | None, frame_index: int,
+             prediction: PredictionInfo | None, operator: list[Operator] = ()) -> TickResult:
+        """The command at ``now_s`` [s, flight clock]. ``telemetry.time_s`` must be ``now_s``
+        and its ``link_age_s`` the drone's silence; ``frame_time_s`` the latest frame's capture
+        time; ``prediction`` the latest prediction (for frame ``prediction.frame_index``)."""
+        faults: list[tuple[str, str, str]] = []
+        link_action = None
+        for message in operator:
+            faults += self.operator(message)
+            if message.action == "land":
+                link_action = "land"
+        last_heard = None if telemetry is None else now_s - telemetry.link_age_s
+        verdict = self.watchdog.update(now_s, frame_time_s, last_heard)
+        faults += verdict.faults
+        if verdict.failsafe_now:
+            link_action = verdict.action
+            self.controller.handle(PatrolEvent.LINK_LOST, "link silent")
+        if telemetry is not None and not self.started and not self.stopped:
+            self.started = True
+            self.controller.handle(PatrolEvent.START, "runtime")
+
+        step = None
+        if self.stopped:
+            command, source = HOLD, "stop"
+        elif verdict.action in ("return", "land"):
+            command, source = HOLD, verdict.action
+        elif verdict.action == "hold" or telemetry is None:
+            command, source = HOLD, "hold"
+        else:
+            control_telemetry = ControlTelemetry(now_s, (telemetry.x_m, telemetry.y_m), telemetry.yaw_rad,
+                                                 telemetry.battery_percent / 100.0)
+            prediction_time = None
+            model_input = None
+            if prediction is not None and prediction.frame_index == frame_index:
+                model_input, prediction_time = prediction_from_info(prediction), frame_time_s
+            step = self.controller.step(control_telemetry, model_input, prediction_time)
+            command = step.command
+            state = step.state
+            if state is PatrolState.PATROLLING:
+                source = "policy" if step.mode == "patrol" else "hold"
+            elif state is PatrolState.RETURNING:
+                source = "return"
+            elif state is PatrolState.PAUSED:
+                source = "stop"
+            else:
+                source = "idle"
+        command = safety.clip_command(command, self.controller.config)
+        message = Command(time_s=now_s, forward_mps=command.forward_mps, right_mps=command.right_mps,
+                          yaw_rate_rps=command.yaw_rate_rps, source=source,
+                          frame_index=-1 if prediction is None else prediction.frame_index)
+        return TickResult(message, tuple(faults), link_action, step)
