@@ -58,7 +58,7 @@ class Footage:
     ground_from_frame: list[np.ndarray] = field(default_factory=list)
 
     def box(self, k: int = 0):
-        half = (self.box_size_px - 1) / 2
+        half = self.box_size_px / 2
         u, v = self.centres[k]
         return (u - half, v - half, self.box_size_px, self.box_size_px)
 

@@ -52,5 +52,5 @@ def test_smoothing_averages_only_labelled_frames_of_the_window():
     np.testing.assert_array_equal(smooth_directions([0, 1], [0.5, -0.5], 1), [0.5, -0.5])
 
 
-def test_box_centre_uses_pixel_centres():
-    assert box_centre((10, 20, 5, 7)) == (12.0, 23.0)
+def test_box_centre_is_the_truth_convention():
+    assert box_centre((10, 20, 5, 7)) == (12.5, 23.5)

@@ -108,10 +108,7 @@ def smooth_directions(frames, directions, window: int) -> np.ndarray:
 
 
 def box_centre(box) -> tuple[float, float]:
-    """Centre ``(u, v)`` [px] of a box ``(x, y, w, h)`` given by its top-left corner and size.
-
-    Pixel centres sit at integer coordinates, so a box covering columns ``x .. x+w-1`` has
-    its centre at ``x + (w - 1) / 2``.
-    """
+    """Centre ``(u, v)`` [px] of a box ``(x, y, w, h)`` given by its top-left corner and size,
+    ``(x + w/2, y + h/2)``: the convention of the simulator's truth.csv."""
     x, y, w, h = box
-    return x + (w - 1) / 2.0, y + (h - 1) / 2.0
+    return x + w / 2.0, y + h / 2.0

@@ -133,13 +133,16 @@ class _Labeller:
         else:
             self.tracker, self.matcher, self.colour = CsrtTracker(), SiftMatcher(config.sift), True
         self.box = box
+        # Below this tracker score a position is too uncertain for a label (PatchTracker:
+        # its key-patch threshold; CSRT keeps no score, NaN, and is always taken).
+        self.min_certain_score = config.patch.keep_score if config.method == "fast" else -math.inf
         self.centre = None
         self.lost_reason = ""
         self.references: list[_Reference] = []
         self.rows: list[dict] = []
 
     def _box_at(self, centre):
-        return (centre[0] - (self.box_w - 1) / 2, centre[1] - (self.box_h - 1) / 2, self.box_w, self.box_h)
+        return (centre[0] - self.box_w / 2, centre[1] - self.box_h / 2, self.box_w, self.box_h)
 
     def _fail_references(self, reason: str):
         for ref in self.references:
@@ -169,7 +172,7 @@ class _Labeller:
                 return True
             self.centre, score = result.centre, result.score
             if pair.matrix is not None:
-                self._advance_references(k, pair, score)
+                self._advance_references(k, pair, score, certain=not score < self.min_certain_score)
         if beyond_stop_distance(self.centre, self.width, self.height, self.rules):
             self.lost_reason = (f"stopped at frame {k}: navigator more than {self.rules.stop_distance_px:.0f} px "
                                 "from the bottom centre (stop rule)")
@@ -177,13 +180,17 @@ class _Labeller:
             self.writer.skip(k, self.lost_reason)
             return False
         image, reason = crop_ahead(bgr, self.centre, self.box_h)
-        if image is None:
+        if score < self.min_certain_score:
+            self.writer.skip(k, f"navigator position uncertain (correlation {score:.2f}; blur or glare)")
+        elif image is None:
             self.writer.skip(k, reason)
         else:
             self.references.append(_Reference(k, self.centre, image, score))
         return True
 
-    def _advance_references(self, k: int, pair, score: float):
+    def _advance_references(self, k: int, pair, score: float, certain: bool):
+        """Chain frame ``k`` onto the waiting references; label those it is far enough from.
+        A frame whose navigator position is uncertain is never a pair frame."""
         waiting = []
         for ref in self.references:
             ref.chain = ref.chain @ pair.matrix
@@ -191,7 +198,7 @@ class _Labeller:
             ref.inliers = min(ref.inliers, pair.inliers)
             ref.reprojection_px = max(ref.reprojection_px, pair.reprojection_px)
             warped = apply_homography(ref.chain, self.centre)
-            if math.dist(ref.centre, warped) >= self.rules.min_motion_px:
+            if certain and math.dist(ref.centre, warped) >= self.rules.min_motion_px:
                 self._label(ref, k, warped, score)
             elif k - ref.frame >= self.config.max_pair_frames:
                 self.writer.skip(ref.frame, f"navigator moved less than {self.rules.min_motion_px:.1f} px "

@@ -51,19 +51,23 @@ def _parabola_offset(left: float, mid: float, right: float) -> float:
 @dataclass(frozen=True)
 class PatchTrackerConfig:
     """``search_radius_px``: largest miss of the prediction searched [px, full resolution];
-    ``min_score``: lowest correlation (in ``(-1, 1)``) accepted as the navigator;
-    ``refresh_score``: below this correlation the key patch is re-taken from the current frame."""
+    ``min_score``: lowest correlation (in ``(-1, 1)``) accepted as the navigator (motion
+    blur can take a sharp patch's correlation down to 0.3; the small search window around
+    the prediction keeps such matches safe); ``refresh_score``: below this correlation the
+    key patch is re-taken from the current frame, unless the correlation is below
+    ``keep_score`` (a blurred or washed-out frame must not become the key)."""
 
     search_radius_px: float = 12.0
-    min_score: float = 0.5
+    min_score: float = 0.25
+    keep_score: float = 0.75
     refresh_score: float = 0.9
 
     def __post_init__(self):
         if not self.search_radius_px >= 1:
             raise ValueError(f"search radius must be at least 1 px, got {self.search_radius_px}")
-        if not -1.0 < self.min_score <= self.refresh_score <= 1.0:
-            raise ValueError("need -1 < min_score <= refresh_score <= 1, got "
-                             f"{self.min_score}, {self.refresh_score}")
+        if not -1.0 < self.min_score <= self.keep_score <= self.refresh_score <= 1.0:
+            raise ValueError("need -1 < min_score <= keep_score <= refresh_score <= 1, got "
+                             f"{self.min_score}, {self.keep_score}, {self.refresh_score}")
 
 
 _ECC_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 1e-3)
@@ -125,7 +129,7 @@ class PatchTracker:
             moved = np.asarray(centre) - np.asarray(self._centre)
         self._velocity = moved
         self._centre = (float(centre[0]), float(centre[1]))
-        if score < self.config.refresh_score:
+        if self.config.keep_score <= score < self.config.refresh_score:
             self._template = cv2.getRectSubPix(gray, self._size, self._centre)
         return TrackResult(self._centre, float(score))
 
