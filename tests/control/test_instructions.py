@@ -37,8 +37,8 @@ def test_map_instruction_left_without_turning_is_missed():
     queue = InstructionQueue(ControllerConfig())
     ident, _ = queue.add(Instruction(turn_rad=math.pi / 2, point_m=(0.0, 100.0), radius_m=30.0))
     assert queue.update(at(0.0, 80.0, NORTH), [0.0]).desired_direction == pytest.approx(1.0)
-    assert queue.update(at(0.0, 125.0, NORTH), [0.0]).events == ()
-    assert queue.update(at(0.0, 131.0, NORTH), [0.0]).events == (("missed", ident),)
+    assert queue.update(at(0.0, 145.0, NORTH), [0.0]).events == ()  # within the 15 m exit margin
+    assert queue.update(at(0.0, 146.0, NORTH), [0.0]).events == (("missed", ident),)
     assert queue.status(ident) == "missed"
 
 

@@ -66,6 +66,8 @@ class ControllerConfig:
     # --- instructions -------------------------------------------------------------------------
     instruction_radius_m: float = 60.0
     """Default effect-zone radius [m] of a map instruction (around its point)."""
+    instruction_exit_margin_m: float = 15.0
+    """A map instruction is missed once the drone is this far [m] outside its zone (GPS noise)."""
     instruction_match_rad: float = math.radians(30)
     """A candidate within this angle [rad] of the instruction's direction is its branch."""
     instruction_done_rad: float = math.radians(20)
@@ -112,6 +114,7 @@ class ControllerConfig:
         for name in ("max_forward_accel_mps2", "max_lateral_accel_mps2", "max_yaw_accel_rps2"):
             check(name, 0 < getattr(self, name) <= 50, "in (0, 50]")
         check("instruction_radius_m", self.instruction_radius_m > 0, "positive")
+        check("instruction_exit_margin_m", self.instruction_exit_margin_m >= 0, ">= 0")
         check("instruction_match_rad", 0 < self.instruction_match_rad < math.pi / 2, "in (0, pi/2)")
         check("instruction_done_rad", 0 < self.instruction_done_rad < math.pi / 2, "in (0, pi/2)")
         check("instruction_pass_m", self.instruction_pass_m >= 0, ">= 0")

@@ -74,8 +74,12 @@ def confidence(candidate: Candidate, threshold: float) -> float:
 
 def patrol_target(chosen: Candidate | None, translation: float, speed_factor: float,
                   config: ControllerConfig) -> Command:
-    """The command the network asks for, before smoothing and limits."""
-    right = config.lateral_gain_mps * float(translation)
+    """The command the network asks for, before smoothing and limits.
+
+    ``translation`` None (a model without a translation output, e.g. DroNet) gives no
+    lateral motion.
+    """
+    right = 0.0 if translation is None else config.lateral_gain_mps * float(translation)
     if chosen is None:
         return Command(0.0, right, 0.0)
     sure = confidence(chosen, config.candidate_threshold)
@@ -130,7 +134,7 @@ class PatrolController:
         """The command for this period.
 
         ``prediction`` has ``mixture`` (:class:`Mixture`) and ``translation`` (float in
-        [-1, 1]); ``prediction_time_s`` is when its frame was taken, on ``telemetry.time_s``'s clock.
+        [-1, 1], or None); ``prediction_time_s`` is when its frame was taken, on ``telemetry.time_s``'s clock.
         """
         self._safety_events(telemetry)
         state = self.machine.state

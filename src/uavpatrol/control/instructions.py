@@ -16,7 +16,8 @@ drifts towards straight ahead and stays the candidate chosen. An instruction is 
 once carried out: the heading is within ``instruction_done_rad`` of the desired one and,
 for a map instruction, the drone is ``instruction_pass_m`` past its point along that
 heading; for one given now, a junction has been passed. A map instruction whose zone is
-left before that is *missed*. A new instruction given now replaces an earlier one given
+left (by more than ``instruction_exit_margin_m``, so that GPS noise at the zone's edge does
+not end it) before that is *missed*. A new instruction given now replaces an earlier one given
 now; map instructions stay queued.
 """
 
@@ -218,10 +219,10 @@ class InstructionQueue:
             ins = item.instruction
             if ins.on_map:
                 radius = ins.radius_m if ins.radius_m is not None else cfg.instruction_radius_m
-                inside = math.dist(telemetry.position_m, ins.point_m) <= radius
-                if item.status == "pending" and inside:
+                distance = math.dist(telemetry.position_m, ins.point_m)
+                if item.status == "pending" and distance <= radius:
                     self._activate(item, telemetry, events)
-                elif item.status == "active" and not inside:
+                elif item.status == "active" and distance > radius + cfg.instruction_exit_margin_m:
                     item.status = "missed"
                     events.append(("missed", item.id))
                     continue

@@ -1,0 +1,1 @@
+"""Closed-loop patrols in the simulator: routes, the runner, scores, reports."""

@@ -1,0 +1,217 @@
+"""Patrol routes: generated from a world's road network, their JSON form, and progress on truth.
+
+A route is a start pose on a road and the roads flown after it (``legs``), cut at
+``length_m``. At every junction crossed the route goes the clearly straightest way unless
+it carries an instruction there (a map instruction: the junction's position and the
+heading of the branch to take). Pure: no file access (the CLI reads and writes the JSON).
+
+Route JSON (``route.json``, format ``uavpatrol-route/1``)::
+
+    {
+      "format": "uavpatrol-route/1",
+      "start": {"point_m": [x, y], "yaw_deg": 90.0},   # world ENU metres, yaw CCW from east
+      "legs": [{"road": 3, "from_start": true}, ...],  # roads in order; from_start: walked start -> end
+      "end_m": [x, y],
+      "length_m": 1000.0,
+      "instructions": [{"point_m": [x, y], "yaw_deg": 180.0, "radius_m": 60.0, "label": "..."}],
+      "junctions": [{"node": 17, "arc_m": 212.5, "instruction": 0}]  # every junction crossed; null = none
+    }
+
+``instructions`` use the instruction-file form of
+:func:`uavpatrol.control.instructions.instruction_from_dict`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavpatrol.control.instructions import Instruction, instruction_from_dict
+from uavpatrol.geometry.conventions import wrap_angle_rad
+from uavpatrol.sim.roads import RoadNetwork
+
+ROUTE_FORMAT = "uavpatrol-route/1"
+STRAIGHT_MAX_RAD = math.radians(30)
+"""A junction is passed without an instruction only if one branch is within this of straight ..."""
+STRAIGHT_MARGIN_RAD = math.radians(30)
+"""... and every other branch bends at least this much more."""
+MAX_TURN_RAD = math.radians(110)
+"""Sharper turns are never asked for."""
+DISTINCT_RAD = math.radians(30)
+"""A branch is asked for only if it lies this far from every other (directions seen clip at 90 deg)."""
+MIN_RADIUS_M = 25.0
+SAMPLE_M = 2.0
+
+
+@dataclass(frozen=True)
+class Junction:
+    node: int
+    arc_m: float
+    """Distance along the route from its start [m]."""
+    instruction: int | None
+
+
+@dataclass(frozen=True)
+class Route:
+    start_m: tuple[float, float]
+    start_yaw_rad: float
+    legs: tuple[tuple[int, bool], ...]
+    """(road id, walked from its start node)."""
+    end_m: tuple[float, float]
+    length_m: float
+    instructions: tuple[Instruction, ...]
+    junctions: tuple[Junction, ...]
+
+    def to_dict(self) -> dict:
+        return {
+            "format": ROUTE_FORMAT,
+            "start": {"point_m": list(self.start_m), "yaw_deg": math.degrees(self.start_yaw_rad)},
+            "legs": [{"road": r, "from_start": f} for r, f in self.legs],
+            "end_m": list(self.end_m), "length_m": self.length_m,
+            "instructions": [i.to_dict() for i in self.instructions],
+            "junctions": [{"node": j.node, "arc_m": j.arc_m, "instruction": j.instruction} for j in self.junctions],
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Route":
+        """ValueError (naming the field) for a route that does not follow the format."""
+        if data.get("format") != ROUTE_FORMAT:
+            raise ValueError(f"not a route: format is {data.get('format')!r}, expected {ROUTE_FORMAT!r}")
+        try:
+            return cls(
+                start_m=tuple(float(v) for v in data["start"]["point_m"]),
+                start_yaw_rad=math.radians(float(data["start"]["yaw_deg"])),
+                legs=tuple((int(leg["road"]), bool(leg["from_start"])) for leg in data["legs"]),
+                end_m=tuple(float(v) for v in data["end_m"]), length_m=float(data["length_m"]),
+                instructions=tuple(instruction_from_dict(i) for i in data.get("instructions", [])),
+                junctions=tuple(Junction(int(j["node"]), float(j["arc_m"]),
+                                         None if j["instruction"] is None else int(j["instruction"]))
+                                for j in data.get("junctions", [])),
+            )
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"route is missing or mistypes field {exc}") from exc
+
+    def polyline(self, roads: RoadNetwork) -> np.ndarray:
+        """The route's centre line (N, 2) [m], from the start to the end, resampled every 2 m."""
+        first = resample(leg_points(roads, *self.legs[0]), SAMPLE_M / 4)
+        first = first[int(np.argmin(np.linalg.norm(first - self.start_m, axis=1))):]
+        line = np.concatenate([first] + [leg_points(roads, r, f)[1:] for r, f in self.legs[1:]])
+        line = resample(line, SAMPLE_M)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+        return line[arc <= self.length_m + 1e-6]
+
+
+def leg_points(roads: RoadNetwork, road_id: int, from_start: bool) -> np.ndarray:
+    pts = roads.road(road_id).points_m
+    return pts if from_start else pts[::-1]
+
+
+def resample(line: np.ndarray, step_m: float) -> np.ndarray:
+    """Points every ``step_m`` along a polyline (its last point kept)."""
+    seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
+    keep = np.concatenate([[True], seg > 1e-9])
+    line = line[keep]
+    arc = np.concatenate([[0.0], np.cumsum(seg[seg > 1e-9])])
+    at = np.append(np.arange(0.0, arc[-1], step_m), arc[-1])
+    return np.column_stack([np.interp(at, arc, line[:, 0]), np.interp(at, arc, line[:, 1])])
+
+
+def _heading_along(points: np.ndarray, look_m: float) -> float:
+    dist = np.linalg.norm(points - points[0], axis=1)
+    beyond = np.nonzero(dist >= look_m)[0]
+    target = points[beyond[0]] if len(beyond) else points[-1]
+    return math.atan2(target[1] - points[0][1], target[0] - points[0][0])
+
+
+def generate_route(roads: RoadNetwork, seed: int, length_m: float = 1000.0, turns: int = 3,
+                   radius_m: float = 60.0, p_turn: float = 0.5, attempts: int = 400) -> Route:
+    """A route of ``length_m`` with exactly ``turns`` junction instructions, deterministic per ``seed``.
+
+    Each instruction's zone radius is ``radius_m`` or less, so that no earlier junction of
+    the route lies inside it. Raises ValueError when no such route exists in ``attempts`` tries.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x0C0FFEE]))
+    long_roads = [r.id for r in roads.roads if r.length_m >= 60.0]
+    if not long_roads:
+        raise ValueError("the world has no road of 60 m or more to start a route on")
+    for _ in range(attempts):
+        route = _try_route(roads, rng, long_roads, length_m, turns, radius_m, p_turn)
+        if route is not None:
+            return route
+    raise ValueError(f"no {length_m:.0f} m route with {turns} junction instructions found in {attempts} tries; "
+                     "try another world or a shorter route")
+
+
+def _try_route(roads, rng, long_roads, length_m, turns, radius_m, p_turn) -> Route | None:
+    road = roads.road(int(rng.choice(long_roads)))
+    from_start = bool(rng.random() < 0.5)
+    pts = leg_points(roads, road.id, from_start)
+    start_arc = float(rng.uniform(10.0, road.length_m - 40.0))
+    line = resample(pts, 1.0)
+    k = min(int(round(start_arc)), len(line) - 2)
+    start, start_yaw = line[k], math.atan2(*(line[k + 1] - line[k])[::-1])
+    legs = [(road.id, from_start)]
+    used = {road.id}
+    arc = road.length_m - start_arc
+    node = road.end_node if from_start else road.start_node
+    arrive_yaw = _heading_along(pts[::-1], 5.0) + math.pi
+    junctions, instructions, junction_points = [], [], []
+    while arc < length_m:
+        branches = [b for b in roads.branches(node) if b.road_id not in used]
+        if roads.degree(node) == 1 or not branches:
+            return None
+        dev = [float(wrap_angle_rad(b.heading_rad - arrive_yaw)) for b in branches]
+        order = np.argsort(np.abs(dev))
+        is_junction = roads.degree(node) >= 3
+        take, instruction = branches[int(order[0])], None
+        if is_junction:
+            clear = abs(dev[order[0]]) <= STRAIGHT_MAX_RAD and (
+                len(order) == 1 or abs(dev[order[1]]) >= abs(dev[order[0]]) + STRAIGHT_MARGIN_RAD)
+            if len(instructions) < turns and (not clear or rng.random() < p_turn):
+                seen = np.clip(dev, -math.pi / 2, math.pi / 2)  # the camera sees at most 90 deg aside
+                options = [i for i in range(len(branches)) if abs(dev[i]) <= MAX_TURN_RAD
+                           and (not clear or i != order[0])
+                           and all(abs(seen[i] - seen[j]) >= DISTINCT_RAD for j in range(len(branches)) if j != i)]
+                if not options:
+                    return None
+                take = branches[int(rng.choice(options))]
+                instruction = len(instructions)
+            elif not clear:
+                return None
+        elif abs(dev[order[0]]) > MAX_TURN_RAD:
+            return None
+        take_pts = leg_points(roads, take.road_id, take.from_start)
+        if instruction is not None:
+            here = roads.nodes[node]
+            radius = min([radius_m] + [0.8 * math.dist(here, p) for p in junction_points])
+            if radius < MIN_RADIUS_M:
+                return None
+            yaw = _heading_along(take_pts, 15.0)
+            instructions.append(Instruction(yaw_rad=yaw, point_m=tuple(here), radius_m=round(radius, 1),
+                                            label=f"{_turn_word(yaw - arrive_yaw)} at junction {node}"))
+        if is_junction:
+            junctions.append(Junction(int(node), round(arc, 2), instruction))
+            junction_points.append(roads.nodes[node])
+        legs.append((take.road_id, take.from_start))
+        used.add(take.road_id)
+        arc += roads.road(take.road_id).length_m
+        node = take.other_node
+        arrive_yaw = _heading_along(take_pts[::-1], 5.0) + math.pi
+    if len(instructions) < turns:
+        return None
+    route = Route(tuple(float(v) for v in start), float(wrap_angle_rad(start_yaw)), tuple(legs), (0.0, 0.0),
+                  float(length_m), tuple(instructions), tuple(junctions))
+    line = route.polyline(roads)
+    if junctions and junctions[-1].arc_m > length_m - 40.0:
+        return None  # the route would end in a junction: its end would not say whether it was taken
+    return Route(route.start_m, route.start_yaw_rad, route.legs, tuple(float(v) for v in line[-1]),
+                 route.length_m, route.instructions, route.junctions)
+
+
+def _turn_word(turn_rad: float) -> str:
+    turn = math.degrees(float(wrap_angle_rad(turn_rad)))
+    if abs(turn) <= 30:
+        return "straight"
+    return ("left" if turn > 0 else "right") + (f" {abs(turn):.0f} deg" if abs(turn) < 60 or abs(turn) > 120 else "")
