@@ -1,0 +1,60 @@
+"""What a protocol's DRONE side needs from the vehicle it speaks for.
+
+The simulator server (:mod:`uavpatrol.sim.server`) is one vehicle with three protocol
+endpoints: our sim protocol, a MAVLink autopilot (:mod:`uavpatrol.link.mav_vehicle`) and
+the DJI app (:mod:`uavpatrol.link.dji_app`). Each endpoint reads :class:`DroneSnapshot` s
+and calls the :class:`Vehicle` methods; it never sees the simulator itself.
+
+Flight modes (:data:`VEHICLE_MODES`): ``idle`` on the ground disarmed, ``takeoff``,
+``hold`` (hover), ``velocity`` (following body-velocity setpoints: PX4 OFFBOARD,
+ArduPilot GUIDED, DJI virtual stick, our sim protocol), ``return``, ``land``, ``landed``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+VEHICLE_MODES = ("idle", "takeoff", "hold", "velocity", "return", "land", "landed")
+
+
+@dataclass(frozen=True)
+class DroneSnapshot:
+    """The vehicle's state at simulator time ``time_s`` [s]: local ENU position [m]
+    (``altitude_m`` above home), our yaw [rad, CCW from east], attitude [rad], body
+    velocities [m/s] (``up_mps`` + = climbing), WGS84 position [deg], battery, mode."""
+
+    time_s: float
+    x_m: float
+    y_m: float
+    altitude_m: float
+    yaw_rad: float
+    forward_mps: float
+    right_mps: float
+    up_mps: float
+    yaw_rate_rps: float
+    roll_rad: float
+    pitch_rad: float
+    lat_deg: float
+    lon_deg: float
+    battery_percent: float
+    battery_voltage_v: float
+    mode: str
+    armed: bool
+
+
+class Vehicle(Protocol):
+    def snapshot(self) -> DroneSnapshot:
+        """The latest state."""
+
+    def set_velocity(self, forward_mps: float, right_mps: float, yaw_rate_rps: float, up_mps: float = 0.0) -> None:
+        """A body-frame setpoint (our conventions); taken only in ``velocity`` mode."""
+
+    def request_mode(self, mode: str) -> bool:
+        """Switch to one of :data:`VEHICLE_MODES`; False when refused (e.g. velocity while disarmed)."""
+
+    def arm(self, armed: bool) -> bool:
+        """Arm (on the ground) or disarm (on the ground only); False when refused."""
+
+    def takeoff(self, altitude_m: float) -> bool:
+        """Climb to ``altitude_m`` above home and hover; False when refused (not armed)."""
