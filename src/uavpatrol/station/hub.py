@@ -71,13 +71,23 @@ class Hub:
         self.loop: asyncio.AbstractEventLoop | None = None
         self.frames = FrameComposer()
         self._detach = None
+        self._bus = None
         self._frame_busy = threading.Lock()
         self._pending_frame = None
         mission.on_change = self._from_thread(self._mission_changed)
 
     # ---- runtime side -------------------------------------------------------------
     def bind_loop(self, loop: asyncio.AbstractEventLoop) -> None:
+        """Called by the server once its event loop runs; attaches the bus given before."""
         self.loop = loop
+        if self._bus is not None and self._detach is None:
+            self.attach(self._bus)
+
+    def attach_when_running(self, bus) -> None:
+        """Follow ``bus`` as soon as the server's loop runs (at once if it already does)."""
+        self._bus = bus
+        if self.loop is not None:
+            self._from_thread(self.attach)(bus)
 
     def _from_thread(self, fn):
         def call(*args):
@@ -90,6 +100,7 @@ class Hub:
         """Start following ``bus`` (a :class:`uavpatrol.runtime.bus.MessageBus`); a new
         flight replaces the previous one's track and history."""
         self.detach()
+        self._bus = bus
         self.flight = FlightState(self.position_uncertainty_m)
         self.frames = FrameComposer()
         self._detach = bus.add_callback(self._from_thread(self._on_runtime_message))
@@ -142,7 +153,11 @@ class Hub:
         if what == "instructions":
             self.broadcast(server_message("instructions", instructions=self.mission.instruction_views()))
         elif what == "session":
+            if self.mission.bus is not None and self.mission.bus is not self._bus:
+                self.attach(self.mission.bus)
             self.broadcast(server_message("session", **self.mission.session_view()))
+        elif what == "map":
+            self.broadcast(server_message("map", map=self.mission.map_view()))
 
     def snapshot(self) -> dict:
         return {**self.flight.snapshot(), "instructions": self.mission.instruction_views(),
@@ -220,7 +235,8 @@ class Hub:
                 return
             raw = event.get("text")
             if raw is None:
-                self._close_soon(page, 1003, "the station accepts only text messages")
+                page.closing = True
+                await _close(page.ws, 1003, "the station accepts only text messages")
                 return
             try:
                 msg = parse_client_message(raw)
@@ -228,7 +244,8 @@ class Hub:
                 page.offer(server_message("error", message=str(exc)))
                 continue
             if msg["type"] in CONTROL_TYPES and not page.authorised:
-                self._close_soon(page, auth.WS_CLOSE_UNAUTHORISED, "control needs the station token")
+                page.closing = True
+                await _close(page.ws, auth.WS_CLOSE_UNAUTHORISED, "control needs the station token")
                 return
             page.offer(self.handle(msg))
 

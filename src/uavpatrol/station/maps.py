@@ -74,8 +74,8 @@ def affine_from_extent(width_px: int, height_px: int, west_m: float, south_m: fl
 
 
 def encode_map_image(image_bgr: np.ndarray) -> tuple[bytes, str]:
-    """PNG bytes of a map (JPEG for large photographic maps: a tenth of the size)."""
-    big = image_bgr.shape[0] * image_bgr.shape[1] > 4_000_000
+    """PNG bytes of a small map, JPEG of one over a megapixel (photographic maps: a fifth of the size)."""
+    big = image_bgr.shape[0] * image_bgr.shape[1] > 1_000_000
     ok, data = cv2.imencode(".jpg" if big else ".png", image_bgr, [cv2.IMWRITE_JPEG_QUALITY, 85] if big else [])
     if not ok:
         raise UserError("could not encode the map image; try a smaller PNG or JPEG")
@@ -119,3 +119,16 @@ def map_from_tiles(tile_url: str, origin_lat_deg: float, origin_lon_deg: float) 
                         "and a longitude in -180..180; pass --map-origin LAT,LON")
     return MapView(tile_url=tile_url, origin_lat_deg=origin_lat_deg, origin_lon_deg=origin_lon_deg,
                    name=parts.netloc)
+
+
+def map_from_world(world, revision: int = 0, max_size_px: int = 2048) -> MapView:
+    """The simulator's top-down map of ``world`` (a :class:`uavpatrol.sim.world.World`)."""
+    from uavpatrol.sim.map_render import render_map
+
+    image, t = render_map(world, max_size_px=max_size_px)
+    data, media = encode_map_image(image)
+    # MapTransform: u = (x - x0) / mpp - 0.5, v = (y1 - y) / mpp - 0.5
+    s = 1.0 / t.metres_per_px
+    affine = (s, 0.0, -t.x0_m * s - 0.5, 0.0, -s, t.y1_m * s - 0.5)
+    return MapView(data, media, t.width_px, t.height_px, affine, revision=revision, name=world.name,
+                   origin_lat_deg=float(world.origin_lat_lon[0]), origin_lon_deg=float(world.origin_lat_lon[1]))

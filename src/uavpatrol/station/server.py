@@ -113,13 +113,3 @@ def build_app(hub: Hub) -> Starlette:
 
     app_inner = app
     return security_headers
-
-
-def serve(hub: Hub, host: str, port: int) -> None:
-    """Serve the station until interrupted (blocking). The bind rule is checked first
-    (:func:`uavpatrol.station.auth.check_bind` raises UserError)."""
-    import uvicorn
-
-    auth.check_bind(host, hub.policy.token)
-    uvicorn.run(build_app(hub), host=host, port=port, log_level="warning", ws_max_size=MAX_CLIENT_MESSAGE_BYTES,
-                ws="websockets")

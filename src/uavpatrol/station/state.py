@@ -29,8 +29,9 @@ RATE_WINDOW_S = 2.0
 LINK_LATE_S = 0.3
 LINK_LOST_S = 1.0
 FLIGHT_THRESHOLD = 0.3
-TRACK_SNAPSHOT_POINTS = 6000
-"""A resync sends at most this many track points (the track is decimated by stride)."""
+TRACK_SNAPSHOT_POINTS = 20_000
+"""A resync sends at most this many track points (longer tracks are decimated by stride):
+a 30-minute flight at 10 Hz (18,000 points) comes back whole."""
 HISTORY_POINTS = 600
 """Chart history kept for a resync: 60 s at 10 Hz."""
 WARNINGS_KEPT = 50

@@ -1,0 +1,95 @@
+import json
+import math
+
+import pytest
+
+from uavpatrol.control.instructions import instruction_from_dict
+from uavpatrol.runtime.bus import MessageBus
+from uavpatrol.station.session import Mission
+
+
+def place(mission, kind="left", x=10.0, y=20.0, radius=40.0, yaw=None):
+    msg = {"type": "instruction_place", "kind": kind, "x_m": x, "y_m": y, "radius_m": radius}
+    if yaw is not None:
+        msg["yaw_deg"] = yaw
+    return mission.handle(msg)
+
+
+def sent(bus):
+    return [(m.action, None if m.instruction is None else json.loads(m.instruction)) for m in bus.take_operator()]
+
+
+def test_instructions_before_a_flight_are_kept_and_not_sent():
+    mission = Mission()
+    changes = []
+    mission.on_change = changes.append
+    assert place(mission) == (True, "instruction #1 left placed at (10, 20) m")
+    assert place(mission, "heading", 5, 6, 30, yaw=135) == (True, "instruction #2 heading 135 deg placed at (5, 6) m")
+    assert mission.handle({"type": "instruction_move", "id": 1, "x_m": 11.0, "y_m": 21.0})[0]
+    assert mission.handle({"type": "instruction_delete", "id": 7}) == (False, "there is no instruction #7")
+    views = mission.instruction_views()
+    assert [(v["id"], v["x_m"], v["kind"], v["status"]) for v in views] == [(1, 11.0, "left", "pending"),
+                                                                           (2, 5.0, "heading", "pending")]
+    assert changes == ["instructions"] * 3
+    assert mission.handle({"type": "button", "name": "stop"}) == (False, "no flight is running; start a patrol first")
+
+
+def test_a_map_instruction_reaches_the_runtime_as_the_controllers_instruction():
+    bus = MessageBus()
+    mission = Mission(bus=bus)
+    place(mission, "right", 100.0, -50.0, 60.0)
+    [(action, entry)] = sent(bus)
+    assert action == "instruction"
+    ins = instruction_from_dict(entry)
+    assert ins.turn_rad == pytest.approx(-math.pi / 2) and ins.point_m == (100.0, -50.0) and ins.radius_m == 60.0
+    assert ins.label == "#1 right"
+    place(mission, "heading", 0.0, 0.0, 30.0, yaw=90)
+    heading = instruction_from_dict(sent(bus)[0][1])
+    assert heading.yaw_rad == pytest.approx(math.pi / 2) and heading.turn_rad is None
+
+
+def test_moving_or_deleting_during_a_flight_resends_the_open_instructions():
+    bus = MessageBus()
+    mission = Mission(bus=bus)
+    for k in range(3):
+        place(mission, "left", 10.0 * k, 0.0)
+    sent(bus)
+    mission.mark(1, "done")
+    assert mission.handle({"type": "instruction_move", "id": 1, "x_m": 0, "y_m": 0}) == (
+        False, "instruction #1 left was already carried out")
+    assert mission.handle({"type": "instruction_move", "id": 3, "x_m": 99.0, "y_m": 9.0})[0]
+    resent = sent(bus)
+    assert resent[0] == ("instruction", None)                  # clear the runtime's queue first
+    assert [e["label"] for _, e in resent[1:]] == ["#2 left", "#3 left"]
+    assert resent[2][1]["point_m"] == [99.0, 9.0]
+    assert mission.handle({"type": "instruction_delete", "id": 2}) == (True, "instruction #2 left deleted")
+    assert [e and e["label"] for _, e in sent(bus)] == [None, "#3 left"]
+
+
+def test_buttons_and_phrases_become_operator_messages():
+    bus = MessageBus()
+    mission = Mission(bus=bus)
+    assert mission.handle({"type": "button", "name": "stop"}) == (True, "stop: holding position")
+    assert mission.handle({"type": "button", "name": "resume"}) == (True, "resuming the patrol")
+    assert mission.handle({"type": "button", "name": "return_home"}) == (True, "returning home")
+    assert mission.handle({"type": "button", "name": "left"}) == (True, "left at the next crossing")
+    messages = sent(bus)
+    assert [a for a, _ in messages] == ["stop", "resume", "return", "instruction"]
+    assert messages[3][1]["turn_deg"] == pytest.approx(90.0)
+    ok, text = mission.handle({"type": "phrase", "text": "Take the second right, please"})
+    assert ok and text.startswith("understood: ")
+    [(action, entry)] = sent(bus)
+    assert action == "instruction" and entry["turn_deg"] == pytest.approx(-90.0) and entry["ordinal"] == 2
+    assert mission.handle({"type": "phrase", "text": "come back home"}) == (True, "understood: returning home")
+    assert sent(bus) == [("return", None)]
+    ok, text = mission.handle({"type": "phrase", "text": "do a barrel roll"})
+    assert not ok and "do a barrel roll" in text
+    assert sent(bus) == []
+
+
+def test_patrol_control_without_a_simulator():
+    mission = Mission(bus=MessageBus())
+    assert mission.handle({"type": "patrol_start", "world": 0, "model": "oracle", "altitude_m": 60.0}) == (
+        False, "this station follows an external flight; it cannot start a patrol")
+    assert mission.handle({"type": "patrol_stop"}) == (False, "no patrol is running")
+    assert mission.session_view() == {"running": False, "external": True}
