@@ -4,6 +4,7 @@ dynamic batch axis, the build arguments in the file's metadata."""
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import torch
@@ -35,11 +36,15 @@ def export_onnx(model: nn.Module, path, extra_metadata: dict | None = None) -> P
     path = Path(path)
     tmp = path.with_name(f".{path.name}.export-tmp.onnx")
     try:
-        torch.onnx.export(
-            model, (torch.zeros(1, *INPUT_SHAPE),), str(tmp), input_names=[INPUT_NAME], output_names=names,
-            dynamic_axes={INPUT_NAME: {0: "batch"}, **{n: {0: "batch"} for n in names}},
-            opset_version=OPSET, dynamo=False, do_constant_folding=True,
-        )
+        # The TorchScript exporter is deprecated in favour of torch.export's, which needs
+        # onnxscript (not a dependency); it still produces the same graph for these models.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            torch.onnx.export(
+                model, (torch.zeros(1, *INPUT_SHAPE),), str(tmp), input_names=[INPUT_NAME], output_names=names,
+                dynamic_axes={INPUT_NAME: {0: "batch"}, **{n: {0: "batch"} for n in names}},
+                opset_version=OPSET, dynamo=False, do_constant_folding=True,
+            )
         proto = onnx.load(str(tmp))
     finally:
         if tmp.exists():

@@ -1,0 +1,62 @@
+import math
+
+import numpy as np
+import torch
+
+from uavpatrol.models.mixture_loss import masked_mixture_nll, mixture_nll
+from uavpatrol.training.losses import LossConfig, MixtureLoss, TrailNetLoss, bin_labels
+
+
+def reference_nll(logits, means, target, sigma):
+    """-log sum_k softmax(logits)_k N(target; means_k, sigma^2), plain numpy float64."""
+    out = []
+    for lg, mu, d in zip(logits, means, target):
+        phi = np.exp(lg - lg.max())
+        phi /= phi.sum()
+        density = np.sum(phi * np.exp(-((d - mu) ** 2) / (2 * sigma**2)) / (sigma * math.sqrt(2 * math.pi)))
+        out.append(-math.log(density))
+    return np.array(out)
+
+
+def test_nll_equals_reference():
+    rng = np.random.default_rng(0)
+    logits, means = rng.normal(size=(6, 3)), np.tanh(rng.normal(size=(6, 3)))
+    target = means[:, 0] + rng.normal(0, 0.05, 6)
+    got = mixture_nll(torch.tensor(logits), torch.tensor(means), torch.tensor(target), 0.05).numpy()
+    np.testing.assert_allclose(got, reference_nll(logits, means, target, 0.05), rtol=0, atol=1e-6)
+
+
+def test_translation_only_sample_adds_nothing_to_direction_loss():
+    rng = np.random.default_rng(1)
+    logits = torch.tensor(rng.normal(size=(3, 3)), requires_grad=True)
+    means = torch.tensor(np.tanh(rng.normal(size=(3, 3))), requires_grad=True)
+    target = torch.tensor([0.1, float("nan"), -0.3])
+    mask = torch.tensor([True, False, True])
+    total, count = masked_mixture_nll(logits, means, target, mask, 0.05)
+    total.backward()
+    assert count.item() == 2
+    assert torch.all(logits.grad[1] == 0) and torch.all(means.grad[1] == 0)
+    assert torch.all(logits.grad[0] != 0)
+    both = reference_nll(logits.detach().numpy()[[0, 2]], means.detach().numpy()[[0, 2]], [0.1, -0.3], 0.05)
+    assert abs(total.item() - both.sum()) < 1e-6
+
+
+def test_mixture_loss_is_direction_mean_plus_translation_mse():
+    loss = MixtureLoss(0.05, LossConfig())
+    out = {"mixture_logits": torch.zeros(2, 1), "mixture_means": torch.tensor([[0.0], [0.1]]),
+           "translation": torch.tensor([0.5, -0.5])}
+    terms = loss(out, torch.tensor([0.0, 0.0]), torch.tensor([True, False]), torch.tensor([0.3, -0.1]))
+    expected_d = math.log(0.05 * math.sqrt(2 * math.pi))
+    expected_t = (0.2**2 + 0.4**2) / 2
+    assert abs(terms.loss.item() - (expected_d + expected_t)) < 1e-6
+
+
+def test_trailnet_bins_and_opposite_penalty():
+    assert bin_labels(torch.tensor([-0.5, -0.33, 0.0, 0.34]), 0.33).tolist() == [0, 1, 1, 2]
+    loss = TrailNetLoss(0.33, 0.1, LossConfig(trailnet_entropy_weight=0.0, trailnet_opposite_weight=1.0))
+    logits = torch.log(torch.tensor([[0.2, 0.3, 0.5]]))
+    out = {"direction_logits": logits, "translation_logits": logits}
+    terms = loss(out, torch.tensor([-0.5]), torch.tensor([True]), torch.tensor([0.0]))
+    # direction: label class 0 -> CE -log 0.2 + p[2]; translation: class 1 -> -log 0.3, no penalty
+    assert abs(terms.sums["direction"].item() - (-math.log(0.2) + 0.5)) < 1e-6
+    assert abs(terms.sums["translation"].item() + math.log(0.3)) < 1e-6

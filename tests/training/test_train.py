@@ -1,0 +1,105 @@
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from uavpatrol.data.synthetic import write_recording
+from uavpatrol.errors import UserError
+from uavpatrol.models.predictor import Predictor
+from uavpatrol.training.checkpoint import read_checkpoint
+from uavpatrol.training.run import TrainConfig, train
+
+torch.set_num_threads(1)
+TINY = {"head_channels": 8, "direction_hidden": [32, 16], "translation_hidden": 32}
+
+
+@pytest.fixture(scope="module")
+def recordings(tmp_path_factory):
+    root = tmp_path_factory.mktemp("recordings")
+    return tuple(str(write_recording(root / f"rec{i}", frames=16, seed=i)) for i in range(3))
+
+
+def _config(recordings, out, **kw):
+    base = dict(data=recordings, out=str(out), model_args=TINY, epochs=2, batch_size=8, threads=1,
+                progress=False, val_fraction=0.3, lr=1e-3)
+    base.update(kw)
+    return TrainConfig(**base)
+
+
+def test_tiny_training_lowers_the_loss_and_writes_the_run(recordings, tmp_path):
+    summary = train(_config(recordings, tmp_path / "run", epochs=6))
+    losses = [row["val_loss"] for row in summary["history"]]
+    assert min(losses[-2:]) < 0.5 * losses[0], losses
+    run = tmp_path / "run"
+    assert {p.name for p in run.iterdir()} >= {"config.json", "last.pt", "best.pt", "log.csv", "tensorboard"}
+    with open(run / "log.csv") as f:
+        assert [int(r["epoch"]) for r in csv.DictReader(f)] == [1, 2, 3, 4, 5, 6]
+    ckpt = read_checkpoint(run / "best.pt")
+    assert ckpt["epoch"] == ckpt["best_epoch"] == summary["best_epoch"]
+    stats = ckpt["data_stats"]
+    assert stats["train"]["frames"] + stats["validation"]["frames"] == 48
+    names_train = {r["name"] for r in stats["train"]["recordings"]}
+    assert names_train.isdisjoint({r["name"] for r in stats["validation"]["recordings"]})
+    assert ckpt["config"]["model_args"] == TINY and any(run.joinpath("tensorboard").iterdir())
+
+
+def test_resume_continues_exactly_and_checkpoint_round_trip_is_bit_exact(recordings, tmp_path):
+    train(_config(recordings, tmp_path / "straight", epochs=3))
+    train(_config(recordings, tmp_path / "resumed", epochs=1))
+    summary = train(_config(recordings, tmp_path / "resumed", epochs=3))
+    assert summary["start_epoch"] == 1
+    a, b = read_checkpoint(tmp_path / "straight" / "last.pt"), read_checkpoint(tmp_path / "resumed" / "last.pt")
+    for key in a["model_state"]:
+        assert torch.equal(a["model_state"][key], b["model_state"][key]), key
+    with open(tmp_path / "resumed" / "log.csv") as f:
+        assert [int(r["epoch"]) for r in csv.DictReader(f)] == [1, 2, 3]
+
+    predictor = Predictor.load(tmp_path / "straight" / "last.pt")
+    from uavpatrol.models import registry
+
+    model = registry.build("uavpatrolnet", **TINY)
+    model.load_state_dict(a["model_state"])
+    x = np.random.default_rng(0).random((2, 3, 100, 400), dtype=np.float32)
+    with torch.no_grad():
+        expected = model.eval()(torch.from_numpy(x))
+    got = predictor.backend(x)
+    for k in expected:
+        assert np.array_equal(got[k], expected[k].numpy()), k
+
+
+def test_resuming_with_another_model_or_settings_is_refused(recordings, tmp_path):
+    train(_config(recordings, tmp_path / "run", epochs=1))
+    with pytest.raises(UserError, match="holds a uavpatrolnet model, not dronet"):
+        train(_config(recordings, tmp_path / "run", model="dronet", model_args={}))
+    with pytest.raises(UserError, match="other settings \\(batch_size differ\\)"):
+        train(_config(recordings, tmp_path / "run", batch_size=4))
+
+
+def test_bad_dataset_is_refused_naming_the_file(tmp_path, recordings):
+    folder = write_recording(tmp_path / "bad", frames=3, seed=9)
+    (folder / "views" / "000000.png").unlink()
+    with pytest.raises(UserError, match="000000.png does not exist"):
+        train(_config((*recordings, str(folder)), tmp_path / "run"))
+
+
+def test_ddp_with_two_gloo_processes(recordings, tmp_path):
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29517",
+           "-m", "uavpatrol.cli.main", "train", "--data", *recordings, "--out", str(tmp_path / "ddp"),
+           "--epochs", "1", "--batch-size", "4", "--threads", "1", "--device", "cpu", "--no-progress",
+           "--val-fraction", "0.3", *[a for k, v in TINY.items() for a in ("--model-arg", f"{k}={v}".replace(" ", ""))]]
+    result = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=180)
+    assert result.returncode == 0, result.stderr[-3000:]
+    import json
+
+    config = json.loads(Path(tmp_path / "ddp" / "config.json").read_text())
+    assert config["world_size"] == 2
+    assert result.stdout.count("epoch 1/1") == 1  # only rank 0 reports and writes
+    ckpt = read_checkpoint(tmp_path / "ddp" / "last.pt")
+    train_frames = config["data_stats"]["train"]["frames"]
+    assert ckpt["epoch"] == 1 and train_frames > 0
