@@ -1,0 +1,54 @@
+import math
+
+import numpy as np
+import pytest
+
+from uavpatrol.patrol.route import Route, generate_route
+from uavpatrol.sim.generator import generate_road_network
+
+
+@pytest.fixture(scope="module")
+def network():
+    return generate_road_network(3)
+
+
+def test_generated_route_has_its_length_and_three_instructions(network):
+    route = generate_route(network, 3)
+    assert route.length_m == 1000.0
+    line = route.polyline(network)
+    assert np.linalg.norm(np.diff(line, axis=0), axis=1).sum() == pytest.approx(1000.0, abs=2.0)
+    assert line[0] == pytest.approx(route.start_m, abs=1.0)
+    assert line[-1] == pytest.approx(route.end_m)
+    assert len(route.instructions) == 3
+    with_instruction = [j for j in route.junctions if j.instruction is not None]
+    assert [j.instruction for j in with_instruction] == [0, 1, 2]
+    for j in with_instruction:
+        ins = route.instructions[j.instruction]
+        assert ins.point_m == pytest.approx(tuple(network.nodes[j.node]))
+        assert 25.0 <= ins.radius_m <= 60.0
+        assert network.degree(j.node) >= 3
+    arcs = [j.arc_m for j in route.junctions]
+    assert arcs == sorted(arcs) and arcs[-1] <= 960.0
+
+
+def test_route_is_deterministic_and_round_trips(network):
+    route = generate_route(network, 3)
+    assert generate_route(network, 3) == route
+    assert generate_route(network, 4) != route
+    again = Route.from_dict(route.to_dict())
+    assert again.legs == route.legs and again.junctions == route.junctions
+    assert again.start_yaw_rad == pytest.approx(route.start_yaw_rad)
+    assert [i.yaw_rad for i in again.instructions] == pytest.approx([i.yaw_rad for i in route.instructions])
+
+
+def test_bad_route_files_are_refused():
+    with pytest.raises(ValueError, match="not a route"):
+        Route.from_dict({"format": "something"})
+    with pytest.raises(ValueError, match="missing or mistypes field 'legs'"):
+        Route.from_dict({"format": "uavpatrol-route/1", "start": {"point_m": [0, 0], "yaw_deg": 0}})
+
+
+def test_impossible_route_says_so(network):
+    with pytest.raises(ValueError, match="no 100000 m route with 3 junction instructions"):
+        generate_route(network, 0, length_m=100000.0, attempts=5)
+    assert math.isfinite(generate_route(network, 0).start_yaw_rad)
