@@ -18,6 +18,7 @@ cleared first): an instruction already carried out is not sent again.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import threading
 from dataclasses import dataclass, replace
@@ -26,7 +27,10 @@ from uavpatrol.control.instructions import Instruction
 from uavpatrol.control.phrases import PhraseError, parse_phrase
 from uavpatrol.control.state_machine import PatrolEvent
 from uavpatrol.runtime.messages import Operator
+from uavpatrol.errors import UserError
 from uavpatrol.station.maps import MapView
+
+log = logging.getLogger(__name__)
 
 MAX_INSTRUCTIONS = 100
 TURN_RAD = {"left": math.pi / 2, "straight": 0.0, "right": -math.pi / 2}
@@ -169,14 +173,21 @@ class Mission:
                 return False, "a patrol is already running; stop it first"
             try:
                 patrol = self.patrol_starter(world=msg["world"], model=msg["model"], altitude_m=msg["altitude_m"],
-                                             instructions=[i.instruction() for i in self._instructions.values()])
-            except ValueError as exc:
+                                             instructions=[i.instruction() for i in self._instructions.values()],
+                                             report=self.mark)
+            except (ValueError, UserError) as exc:
                 return False, f"could not start the patrol: {exc}"
+            except Exception as exc:  # noqa: BLE001 - the page must hear why; the traceback goes to the log
+                log.exception("starting a simulated patrol failed")
+                return False, f"could not start the patrol: {type(exc).__name__}: {exc}"
             self.patrol = patrol
             self.bus = patrol.bus
             self._instructions = {k: replace(v, status="pending") for k, v in self._instructions.items()}
-            if patrol.map is not None:
+            map_changed = patrol.map is not None and patrol.map is not self.map
+            if map_changed:
                 self.map = patrol.map
+        if map_changed:
+            self.on_change("map")
         self.on_change("session")
         return True, f"patrol started: {patrol.describe().get('title', '')}"
 

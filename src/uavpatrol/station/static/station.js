@@ -484,7 +484,6 @@ const handlers = {
     station.state.status = m;
     $("st-state").textContent = m.state + (m.controller_state ? ` / ${m.controller_state}` : "");
     $("st-instruction").textContent = m.instruction || "none";
-    setPill("mode", "", `mode: ${m.state}`);
   },
   warning(m) {
     station.state.warnings.push(m);

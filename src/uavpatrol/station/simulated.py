@@ -1,0 +1,163 @@
+"""Simulated patrols started from the page: the simulator, the runtime loop, the station.
+
+A patrol flies exactly the code path of ``uavpatrol fly --link sim``: the simulator server
+(:mod:`uavpatrol.sim.server`) runs in this process on a free loopback port, a
+:class:`~uavpatrol.link.sim.SimLink` connects to it over TCP, and a
+:class:`~uavpatrol.runtime.loop.RuntimeLoop` flies policy + controller at 10 Hz in a
+background thread, publishing to a fresh :class:`~uavpatrol.runtime.bus.MessageBus` the hub
+follows. The loop sends a camera preview with every frame (the page's >= 10 fps view).
+
+Models: ``oracle`` (:class:`~uavpatrol.runtime.policy.OraclePolicy`, perception from
+simulator truth) or a RUN folder / ``.pt`` / ``.onnx`` file through
+:class:`~uavpatrol.runtime.policy.ModelPolicy`.
+
+The runtime reports what became of each instruction in the controller's notes
+(``instruction N queued: LABEL``, ``instruction N activated|done|missed``); the
+:class:`ReportingPilot` reads them and tells the mission, so the page's markers turn
+active, done or missed.
+"""
+
+from __future__ import annotations
+
+import re
+import threading
+from dataclasses import dataclass
+
+from uavpatrol.control.config import ControllerConfig
+from uavpatrol.errors import UserError
+from uavpatrol.runtime.bus import MessageBus
+from uavpatrol.runtime.loop import LoopConfig, RuntimeLoop
+from uavpatrol.runtime.pilot import Pilot
+from uavpatrol.runtime.watchdog import WatchdogConfig
+from uavpatrol.station.maps import MapView, map_from_world
+
+MAP_SIZE_PX = 2048
+_QUEUED = re.compile(r"^instruction (\d+) queued: #(\d+) ")
+_EVENT = re.compile(r"^instruction (\d+) (activated|done|missed|replaced)$")
+_STATUS_OF_EVENT = {"activated": "active", "done": "done", "missed": "missed", "replaced": "missed"}
+
+
+class ReportingPilot(Pilot):
+    """A :class:`Pilot` that reports the fate of the station's map instructions.
+
+    ``report(station_id, status)`` is called in the loop's thread for every change.
+    """
+
+    def __init__(self, *args, report, **kwargs):
+        self._report = report
+        self._station_id_of: dict[int, int] = {}
+        super().__init__(*args, **kwargs)
+
+    def tick(self, *args, **kwargs):
+        result = super().tick(*args, **kwargs)
+        if result.step is not None:
+            self.read_notes(result.step.notes)
+        return result
+
+    def read_notes(self, notes) -> None:
+        for note in notes:
+            queued = _QUEUED.match(note)
+            if queued:
+                self._station_id_of[int(queued.group(1))] = int(queued.group(2))
+                continue
+            event = _EVENT.match(note)
+            if event and int(event.group(1)) in self._station_id_of:
+                self._report(self._station_id_of[int(event.group(1))], _STATUS_OF_EVENT[event.group(2)])
+
+
+@dataclass
+class SimulatedPatrol:
+    """One running patrol: its bus, its thread, what it flies."""
+
+    bus: MessageBus
+    loop: RuntimeLoop
+    thread: threading.Thread
+    server: object
+    link: object
+    title: str
+    world: object
+    map: MapView | None = None
+
+    @property
+    def running(self) -> bool:
+        return self.thread.is_alive()
+
+    def stop(self) -> None:
+        """End the loop (the drone is left holding), then the link and the simulator."""
+        self.loop.stop()
+        self.thread.join(timeout=5.0)
+        self.link.disconnect()
+        self.server.stop()
+
+    def describe(self) -> dict:
+        return {"title": self.title}
+
+
+class SimulatedPatrols:
+    """Starts simulated patrols for the page; worlds and their maps are cached."""
+
+    def __init__(self, models: tuple = ("oracle",), map_size_px: int = MAP_SIZE_PX):
+        self.models = tuple(models)
+        self.map_size_px = map_size_px
+        self._worlds: dict = {}
+        self._maps: dict = {}
+        self._lock = threading.Lock()
+
+    def world(self, spec):
+        from uavpatrol.sim.world import load_world
+
+        with self._lock:
+            if spec not in self._worlds:
+                self._worlds[spec] = load_world(spec)
+            return self._worlds[spec]
+
+    def map_of(self, spec) -> MapView:
+        """The top-down map of world ``spec`` (a seed or a road file); UserError if it cannot load."""
+        world = self.world(spec)
+        with self._lock:
+            if spec not in self._maps:
+                self._maps[spec] = map_from_world(world, revision=len(self._maps), max_size_px=self.map_size_px)
+            return self._maps[spec]
+
+    def policy(self, model: str, world, hfov_deg: float, pitch_rad: float):
+        from uavpatrol.runtime.policy import ModelPolicy, OraclePolicy
+
+        if model not in self.models:
+            raise ValueError(f"model {model!r} is not offered by this station; choose one of {', '.join(self.models)}")
+        if model == "oracle":
+            return OraclePolicy(world.roads, hfov_deg, pitch_rad)
+        from uavpatrol.models.predictor import Predictor
+
+        return ModelPolicy(Predictor.load(model, intra_op_threads=1))
+
+    def start(self, world, model: str, altitude_m: float, instructions: list, report) -> SimulatedPatrol:
+        """Fly ``model`` over ``world`` at ``altitude_m`` [m] with the mission's map
+        ``instructions``; ``report(station_id, status)`` hears what became of each.
+        ValueError (shown to the user) for an unknown world or model."""
+        from uavpatrol.link.sim import SimLink
+        from uavpatrol.sim.server import SimServer
+
+        try:
+            world_obj = self.world(world)
+            map_view = self.map_of(world)
+        except UserError as exc:
+            raise ValueError(str(exc)) from exc
+        server = SimServer(world_obj, host="127.0.0.1", port=0, altitude_m=altitude_m)
+        server.start()
+        link = SimLink("127.0.0.1", server.port)
+        try:
+            link.connect(timeout_s=10.0)
+            link.arm_and_takeoff(altitude_m)
+            policy = self.policy(model, world_obj, server.camera_hfov_deg, server.camera_pitch_rad)
+        except Exception:
+            link.disconnect()
+            server.stop()
+            raise
+        bus = MessageBus()
+        pilot = ReportingPilot(ControllerConfig(), WatchdogConfig(), telemetry_period_s=link.expected_telemetry_period_s,
+                               home_m=server.home_m, instructions=list(instructions), report=report)
+        loop = RuntimeLoop(link, policy, pilot, bus, LoopConfig(preview_every=1, preview_width_px=400))
+        thread = threading.Thread(target=loop.run, name="simulated-patrol", daemon=True)
+        thread.start()
+        title = f"world {world_obj.name}, model {model}, {altitude_m:.0f} m"
+        return SimulatedPatrol(bus, loop, thread, server, link, title, world_obj, map_view)
