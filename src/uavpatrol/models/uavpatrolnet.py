@@ -44,6 +44,13 @@ class UAVPatrolNetConfig:
                 raise ValueError(f"dropout must lie in [0, 1), got {p}")
 
 
+COMPACT_ARGS = {"head_channels": 16, "direction_hidden": (256, 100), "translation_hidden": 256}
+"""The deployment size: the paper's layers with narrower heads. The paper's flattened
+6x25x64 features feed two 9600x500 layers (9.8 M parameters, 39 MB) whose weights alone
+take ~2.4 ms to stream from memory at batch 1 on a 2-core CPU; with 16 head channels
+and 256-wide layers the model has 1.3 M parameters (5 MB) and runs in ~1 ms."""
+
+
 class PerceptionNet(nn.Module):
     """conv 32 5x5 s2 -> max-pool 3x3 s2 -> one pre-activation residual block (32, s2).
 
