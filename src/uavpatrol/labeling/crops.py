@@ -3,14 +3,16 @@
 The band is :func:`uavpatrol.geometry.view.view_ahead_of_navigator`: the full frame width,
 the network view's height, its bottom edge one navigator-box height above the navigator's
 centre, so the navigator is never in it. A band reaching outside the frame gives no crop.
+The band is resized by :func:`uavpatrol.data.preprocess.resize_view`, the same function
+that prepares the flight view, so training and flight images are made alike.
 """
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
-from uavpatrol.geometry.view import NETWORK_INPUT_HEIGHT_PX, NETWORK_INPUT_WIDTH_PX, ViewRect, view_ahead_of_navigator
+from uavpatrol.data.preprocess import resize_view
+from uavpatrol.geometry.view import ViewRect, view_ahead_of_navigator
 
 
 def crop_rect(frame_width_px: int, frame_height_px: int, centre_px, box_height_px: float) -> ViewRect:
@@ -26,5 +28,4 @@ def crop_ahead(frame: np.ndarray, centre_px, box_height_px: float):
     if not rect.inside(width, height):
         return None, f"crop ahead of the navigator leaves the image (rows {rect.y0}..{rect.bottom_row})"
     band = frame[rect.y0:rect.y0 + rect.height, rect.x0:rect.x0 + rect.width]
-    image = cv2.resize(band, (NETWORK_INPUT_WIDTH_PX, NETWORK_INPUT_HEIGHT_PX), interpolation=cv2.INTER_AREA)
-    return image, ""
+    return resize_view(band), ""

@@ -145,13 +145,13 @@ class FlowConfig:
     """
 
     width_px: int = 480
-    max_corners: int = 400
-    min_corners: int = 200
+    max_corners: int = 300
+    min_corners: int = 150
     min_inliers: int = 40
     ransac_px: float = 0.75
     box_margin: float = 1.0
-    window_px: int = 15
-    pyramid_levels: int = 3
+    window_px: int = 11
+    pyramid_levels: int = 2
 
     def __post_init__(self):
         if self.width_px < 64:
