@@ -89,7 +89,7 @@ def test_bad_dataset_is_refused_naming_the_file(tmp_path, recordings):
 
 def test_ddp_with_two_gloo_processes(recordings, tmp_path):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29517",
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
            "-m", "uavpatrol.cli.main", "train", "--data", *recordings, "--out", str(tmp_path / "ddp"),
            "--epochs", "1", "--batch-size", "4", "--threads", "1", "--device", "cpu", "--no-progress",
            "--val-fraction", "0.3", *[a for k, v in TINY.items() for a in ("--model-arg", f"{k}={v}".replace(" ", ""))]]
