@@ -37,6 +37,7 @@ OUTBOX_MESSAGES = 512
 FRAME_BACKLOG = 3
 """A page with more than this many unsent messages gets no new camera frame."""
 HELLO_TIMEOUT_S = 5.0
+SCORE_PERIOD_S = 0.5
 
 
 class Page:
@@ -72,6 +73,8 @@ class Hub:
         self.frames = FrameComposer()
         self._detach = None
         self._bus = None
+        self._tasks: list = []
+        self._scored_patrol = None
         self._frame_busy = threading.Lock()
         self._pending_frame = None
         mission.on_change = self._from_thread(self._mission_changed)
@@ -80,6 +83,7 @@ class Hub:
     def bind_loop(self, loop: asyncio.AbstractEventLoop) -> None:
         """Called by the server once its event loop runs; attaches the bus given before."""
         self.loop = loop
+        self._tasks.append(loop.create_task(self._poll_scores()))
         if self._bus is not None and self._detach is None:
             self.attach(self._bus)
 
@@ -148,6 +152,21 @@ class Hub:
             log.exception("could not draw a camera frame")
         finally:
             self._frame_busy.release()
+
+    async def _poll_scores(self) -> None:
+        """Forward a simulated patrol's direction / translation scores (truth) to the pages."""
+        while True:
+            await asyncio.sleep(SCORE_PERIOD_S)
+            patrol = self.mission.patrol
+            if patrol is None or not hasattr(patrol, "scores_since"):
+                continue
+            if patrol is not self._scored_patrol:
+                self._scored_patrol = patrol
+                self.flight.scores_seen = 0
+            new = patrol.scores_since(self.flight.scores_seen)
+            if new:
+                self.flight.add_scores(new)
+                self.broadcast(server_message("scores", values=new, mean=self.flight.mean_scores()))
 
     def _mission_changed(self, what: str) -> None:
         if what == "instructions":

@@ -73,6 +73,7 @@ class SimulatedPatrol:
     loop: RuntimeLoop
     thread: threading.Thread
     server: object
+    server_thread: threading.Thread
     link: object
     title: str
     world: object
@@ -87,7 +88,13 @@ class SimulatedPatrol:
         self.loop.stop()
         self.thread.join(timeout=5.0)
         self.link.disconnect()
-        self.server.stop()
+        self.server.close()
+        self.server_thread.join(timeout=5.0)
+
+    def scores_since(self, count: int) -> list[list[float]]:
+        """The simulator's (direction, translation) scores in [0, 1] of the true pose, one per
+        10 Hz step flown, from step ``count`` on."""
+        return [[round(d, 4), round(t, 4)] for d, t in self.server.scores[count:]]
 
     def describe(self) -> dict:
         return {"title": self.title}
@@ -96,8 +103,10 @@ class SimulatedPatrol:
 class SimulatedPatrols:
     """Starts simulated patrols for the page; worlds and their maps are cached."""
 
-    def __init__(self, models: tuple = ("oracle",), map_size_px: int = MAP_SIZE_PX):
+    def __init__(self, models: tuple = ("oracle",), map_size_px: int = MAP_SIZE_PX, seed: int = 0):
         self.models = tuple(models)
+        self.seed = seed
+        """Seeds the simulator: start road, GPS noise, camera effects."""
         self.map_size_px = map_size_px
         self._worlds: dict = {}
         self._maps: dict = {}
@@ -120,6 +129,7 @@ class SimulatedPatrols:
             return self._maps[spec]
 
     def policy(self, model: str, world, hfov_deg: float, pitch_rad: float):
+        """The policy named ``model`` (ValueError if this station does not offer it)."""
         from uavpatrol.runtime.policy import ModelPolicy, OraclePolicy
 
         if model not in self.models:
@@ -135,29 +145,34 @@ class SimulatedPatrols:
         ``instructions``; ``report(station_id, status)`` hears what became of each.
         ValueError (shown to the user) for an unknown world or model."""
         from uavpatrol.link.sim import SimLink
-        from uavpatrol.sim.server import SimServer
+        from uavpatrol.sim.env import EnvConfig, PatrolEnv
+        from uavpatrol.sim.server import ServeConfig, SimServer
 
         try:
             world_obj = self.world(world)
             map_view = self.map_of(world)
         except UserError as exc:
             raise ValueError(str(exc)) from exc
-        server = SimServer(world_obj, host="127.0.0.1", port=0, altitude_m=altitude_m)
-        server.start()
-        link = SimLink("127.0.0.1", server.port)
+        env = PatrolEnv(world_obj, EnvConfig(altitude_m=altitude_m))
+        policy = self.policy(model, world_obj, env.config.hfov_deg, env.config.pitch_from_nadir_rad)
+        server = SimServer(env, ServeConfig(host="127.0.0.1", sim_port=0, mavlink=None), seed=self.seed)
+        server.open()
+        server_thread = threading.Thread(target=server.run, name="simulated-drone", daemon=True)
+        server_thread.start()
+        link = SimLink("127.0.0.1", server.sim_server.port)
         try:
             link.connect(timeout_s=10.0)
             link.arm_and_takeoff(altitude_m)
-            policy = self.policy(model, world_obj, server.camera_hfov_deg, server.camera_pitch_rad)
         except Exception:
             link.disconnect()
-            server.stop()
+            server.close()
             raise
         bus = MessageBus()
+        home_m = (float(env.state.x_m), float(env.state.y_m))
         pilot = ReportingPilot(ControllerConfig(), WatchdogConfig(), telemetry_period_s=link.expected_telemetry_period_s,
-                               home_m=server.home_m, instructions=list(instructions), report=report)
+                               home_m=home_m, instructions=list(instructions), report=report)
         loop = RuntimeLoop(link, policy, pilot, bus, LoopConfig(preview_every=1, preview_width_px=400))
         thread = threading.Thread(target=loop.run, name="simulated-patrol", daemon=True)
         thread.start()
         title = f"world {world_obj.name}, model {model}, {altitude_m:.0f} m"
-        return SimulatedPatrol(bus, loop, thread, server, link, title, world_obj, map_view)
+        return SimulatedPatrol(bus, loop, thread, server, server_thread, link, title, world_obj, map_view)

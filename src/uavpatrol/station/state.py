@@ -92,6 +92,23 @@ class FlightState:
         self._frame_times: collections.deque = collections.deque()
         self._capture_time_by_index: dict[int, float] = {}
         self.control_latency_ms: float | None = None
+        self.scores: collections.deque = collections.deque(maxlen=HISTORY_POINTS)
+        self.scores_seen = 0
+        self._score_sums = [0.0, 0.0]
+
+    def add_scores(self, values: list[list[float]]) -> None:
+        """Append per-step (direction, translation) scores in [0, 1] (simulated patrols only)."""
+        for d, t in values:
+            self.scores.append([d, t])
+            self._score_sums[0] += d
+            self._score_sums[1] += t
+        self.scores_seen += len(values)
+
+    def mean_scores(self) -> list[float] | None:
+        """Mean (direction, translation) score over the whole patrol, in [0, 1]; None before any."""
+        if not self.scores_seen:
+            return None
+        return [round(s / self.scores_seen, 4) for s in self._score_sums]
 
     def on_message(self, message) -> dict | None:
         """Fold one runtime message in; returns the page message it gives (a dict with
@@ -188,4 +205,6 @@ class FlightState:
             "status": self.status_view() if self.status else None,
             "history": list(self.history),
             "warnings": list(self.warnings),
+            "scores": list(self.scores),
+            "mean_scores": self.mean_scores(),
         }

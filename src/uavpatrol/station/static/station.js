@@ -21,6 +21,7 @@ const station = {
   },
   track: { xy: new Float64Array(2 * 4096), size: 0 },
   history: [],   // [time_s, direction, translation]
+  scores: [],    // [direction score, translation score], one per 10 Hz step (simulated patrols)
   metrics: { connects: 0, frames: 0, inputLatencies: [], frameTimes: [], rtts: [] },
   ws: null,
 };
@@ -269,6 +270,21 @@ function drawChart(canvas, column, colour, title) {
   ctx.stroke();
   const last = hist[hist.length - 1][column];
   ctx.fillStyle = colour; ctx.fillText(last.toFixed(2), 4, h - 4);
+  drawScores(ctx, w, h, column - 1);
+}
+
+// The simulator's score of the true pose (0..1), right-aligned with the newest prediction.
+function drawScores(ctx, w, h, index) {
+  const sc = station.scores, steps = CHART_SECONDS * 10;
+  if (sc.length < 2) return;
+  ctx.strokeStyle = "#ffffff"; ctx.lineWidth = 1; ctx.beginPath();
+  const first = Math.max(0, sc.length - steps);
+  for (let i = first; i < sc.length; i++) {
+    const x = w - (sc.length - 1 - i) / steps * w, y = h / 2 - sc[i][index] * (h / 2 - 3);
+    if (i === first) ctx.moveTo(x, y); else ctx.lineTo(x, y);
+  }
+  ctx.stroke();
+  ctx.fillStyle = "#fff"; ctx.fillText(`score ${(100 * sc[sc.length - 1][index]).toFixed(0)} %`, 50, h - 4);
 }
 
 // ---- one render loop: everything that changed is drawn once per animation frame ----------
@@ -277,8 +293,8 @@ function render() {
   if (dirty.track) { drawTrack(true); dirty.track = false; } else drawTrack(false);
   if (dirty.overlay) { drawOverlay(); dirty.overlay = false; }
   if (dirty.charts) {
-    drawChart($("chart-direction"), 1, "#ffe14a", "chosen direction (+ left)");
-    drawChart($("chart-translation"), 2, "#4af0ff", "translation (+ road right)");
+    drawChart($("chart-direction"), 1, "#ffe14a", "chosen direction (+ left); white: direction score");
+    drawChart($("chart-translation"), 2, "#4af0ff", "translation (+ road right); white: translation score");
     dirty.charts = false;
   }
   requestAnimationFrame(render);
@@ -439,6 +455,8 @@ const handlers = {
   reset(m) {
     setTrack(m.track || []);
     station.history = m.history || [];
+    station.scores = m.scores || [];
+    showMeanScores(m.mean_scores);
     station.state.warnings = [];
     $("warnings").textContent = "";
     for (const w of m.warnings || []) handlers.warning(w);
@@ -503,6 +521,12 @@ const handlers = {
     if (m.map) loadMap(m.map);
   },
   map(m) { loadMap(m.map); },
+  scores(m) {
+    station.scores.push(...m.values);
+    if (station.scores.length > CHART_SECONDS * 10) station.scores.splice(0, station.scores.length - CHART_SECONDS * 10);
+    showMeanScores(m.mean);
+    dirty.charts = true;
+  },
   reply(m) { showReply(m.ok, m.message); },
   error(m) { showReply(false, `refused by the station: ${m.message}`); },
   pong(m) {
@@ -511,6 +535,10 @@ const handlers = {
     $("st-rtt").textContent = `${rtt.toFixed(0)} ms`;
   },
 };
+
+function showMeanScores(mean) {
+  $("st-scores").textContent = mean ? `direction ${(100 * mean[0]).toFixed(1)} %, translation ${(100 * mean[1]).toFixed(1)} %` : "-";
+}
 
 function fillOptions(options) {
   const select = $("patrol-model"), keep = select.value;
