@@ -20,6 +20,8 @@ from uavpatrol.sim.tracking_drone import OrnsteinUhlenbeck
 
 NOISE_BANK_MARGIN_PX = 64
 """Extra rows and columns of the noise bank, the room for its per-frame shift."""
+SMOOTHING_S = 1.0
+"""Time constant [s] of the lag that smooths the random exposure and cast drifts (no flicker)."""
 
 
 @dataclass(frozen=True)
@@ -99,6 +101,7 @@ class Photometric:
         self.width_px, self.height_px = width_px, height_px
         self._exposure = OrnsteinUhlenbeck(config.exposure_sigma_stops, config.exposure_time_s, rng)
         self._cast = OrnsteinUhlenbeck(config.colour_cast_sigma, config.colour_cast_time_s, rng, size=3)
+        self._stops, self._cast_gains = float(self._exposure.value[0]), self._cast.value.copy()
         self._overexposed = Episode(config.overexposure_chance, config.episode_s, rng)
         self._blurred = Episode(config.blur_chance, config.episode_s, rng)
         self._compressed = Episode(config.compression_chance, config.episode_s, rng)
@@ -112,8 +115,8 @@ class Photometric:
 
     def lookup_table(self) -> np.ndarray:
         """The current exposure and colour-cast map, (1, 256, 3) uint8 (values clip: overexposure)."""
-        stops = float(self._exposure.value[0]) + (self.config.overexposure_stops if self._overexposed.on else 0.0)
-        gains = (2.0 ** stops) * (1.0 + self._cast.value)
+        stops = self._stops + (self.config.overexposure_stops if self._overexposed.on else 0.0)
+        gains = (2.0 ** stops) * (1.0 + self._cast_gains)
         return np.clip(self._levels * gains[None, :].astype(np.float32) + 0.5, 0, 255).astype(np.uint8)[None]
 
     def apply(self, frame_bgr: np.ndarray, dt_s: float) -> np.ndarray:
@@ -123,8 +126,9 @@ class Photometric:
             return frame_bgr
         if frame_bgr.shape != (self.height_px, self.width_px, 3):
             raise ValueError(f"frame shape {frame_bgr.shape} is not ({self.height_px}, {self.width_px}, 3)")
-        self._exposure.step(dt_s)
-        self._cast.step(dt_s)
+        follow = 1.0 - math.exp(-dt_s / SMOOTHING_S)
+        self._stops += follow * (float(self._exposure.step(dt_s)[0]) - self._stops)
+        self._cast_gains += follow * (self._cast.step(dt_s) - self._cast_gains)
         for episode in (self._overexposed, self._blurred, self._compressed):
             episode.step(dt_s)
         out = cv2.LUT(frame_bgr, self.lookup_table())
