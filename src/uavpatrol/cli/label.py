@@ -34,6 +34,7 @@ def register(subparsers) -> None:
     boxes.add_argument("--box-from-truth", metavar="TRUTH_CSV", help="take the box from a simulator truth.csv")
     label.add_argument("--out", required=True, help="output dataset folder")
     label.add_argument("--road-widths", metavar="CSV", help="CSV with frame, road_width_frac (e.g. truth.csv)")
+    label.add_argument("--frames", type=int, default=None, metavar="N", help="label only the first N frames")
     label.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_method_options(label)
     label.set_defaults(handler=run_label)
@@ -92,11 +93,13 @@ def run_label(args) -> int:
     total = None
     try:
         total = video_info(args.video)["frames"] or None
+        total = min(total, args.frames) if total and args.frames else total
     except UserError:
         pass
     bar = tqdm(total=total, unit="frame", file=sys.stderr, disable=args.quiet, desc="labelling")
     try:
-        summary = label_video(args.video, box, args.out, _config(args), widths, on_frame=lambda _: bar.update())
+        summary = label_video(args.video, box, args.out, _config(args), widths, on_frame=lambda _: bar.update(),
+                              max_frames=args.frames)
     finally:
         bar.close()
     print(f"{summary.labelled} of {summary.frames} frames labelled, {summary.skipped} skipped "

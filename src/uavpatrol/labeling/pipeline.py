@@ -229,11 +229,12 @@ class _Labeller:
 
 
 def label_video(source_path, box, out_dir, config: LabelConfig = LabelConfig(), road_widths=None,
-                on_frame=None) -> LabelSummary:
+                on_frame=None, max_frames: int | None = None) -> LabelSummary:
     """Label the navigator video (or folder of frames) ``source_path`` into ``out_dir``.
 
     ``box``: the navigator ``(x, y, w, h)`` [px] in the first frame. ``road_widths``: optional
     ``frame -> road_width_frac``. ``on_frame(index)`` is called after each frame (progress).
+    ``max_frames``: read only the first frames of the source.
     Raises UserError for an unreadable source or a box outside the frame (nothing written);
     input that breaks later (damaged video, lost navigator) still gives a dataset folder
     with the good part, the skipped frames and the reason in ``meta.json``.
@@ -247,6 +248,8 @@ def label_video(source_path, box, out_dir, config: LabelConfig = LabelConfig(), 
         frames, status, message, running = 0, "complete", "", True
         try:
             for k, bgr, gray in source:
+                if max_frames is not None and k >= max_frames:
+                    break
                 frames = k + 1
                 if running:
                     running = labeller.add_frame(k, bgr, gray)
@@ -256,7 +259,7 @@ def label_video(source_path, box, out_dir, config: LabelConfig = LabelConfig(), 
                     on_frame(k)
             if source.error:
                 status, message = "partial", source.error
-            elif source.frame_count and frames < source.frame_count:
+            elif source.frame_count and frames < source.frame_count and max_frames is None:
                 status, message = "partial", (f"{source_path} ended after {frames} of its {source.frame_count} "
                                               "frames: the file is truncated")
         except BaseException as exc:
