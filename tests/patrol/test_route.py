@@ -28,7 +28,7 @@ def test_generated_route_has_its_length_and_three_instructions(network):
         assert 25.0 <= ins.radius_m <= 60.0
         assert network.degree(j.node) >= 3
     arcs = [j.arc_m for j in route.junctions]
-    assert arcs == sorted(arcs) and arcs[-1] <= 960.0
+    assert arcs == sorted(arcs) and arcs[-1] <= 940.0
 
 
 def test_route_is_deterministic_and_round_trips(network):
@@ -45,7 +45,7 @@ def test_bad_route_files_are_refused():
     with pytest.raises(ValueError, match="not a route"):
         Route.from_dict({"format": "something"})
     with pytest.raises(ValueError, match="missing or mistypes field 'legs'"):
-        Route.from_dict({"format": "uavpatrol-route/1", "start": {"point_m": [0, 0], "yaw_deg": 0}})
+        Route.from_dict({"format": "uavpatrol-route/1", "start": {"point_m": [0, 0], "yaw_deg": 0, "arc_m": 0}})
 
 
 def test_impossible_route_says_so(network):

@@ -9,7 +9,8 @@ Route JSON (``route.json``, format ``uavpatrol-route/1``)::
 
     {
       "format": "uavpatrol-route/1",
-      "start": {"point_m": [x, y], "yaw_deg": 90.0},   # world ENU metres, yaw CCW from east
+      "start": {"point_m": [x, y], "yaw_deg": 90.0,    # world ENU metres, yaw CCW from east
+                "arc_m": 35.0},                        # how far along the first leg it lies
       "legs": [{"road": 3, "from_start": true}, ...],  # roads in order; from_start: walked start -> end
       "end_m": [x, y],
       "length_m": 1000.0,
@@ -57,6 +58,8 @@ class Junction:
 class Route:
     start_m: tuple[float, float]
     start_yaw_rad: float
+    start_arc_m: float
+    """Distance [m] of the start along the first leg, from the node the leg leaves."""
     legs: tuple[tuple[int, bool], ...]
     """(road id, walked from its start node)."""
     end_m: tuple[float, float]
@@ -67,7 +70,8 @@ class Route:
     def to_dict(self) -> dict:
         return {
             "format": ROUTE_FORMAT,
-            "start": {"point_m": list(self.start_m), "yaw_deg": math.degrees(self.start_yaw_rad)},
+            "start": {"point_m": list(self.start_m), "yaw_deg": math.degrees(self.start_yaw_rad),
+                      "arc_m": self.start_arc_m},
             "legs": [{"road": r, "from_start": f} for r, f in self.legs],
             "end_m": list(self.end_m), "length_m": self.length_m,
             "instructions": [i.to_dict() for i in self.instructions],
@@ -83,6 +87,7 @@ class Route:
             return cls(
                 start_m=tuple(float(v) for v in data["start"]["point_m"]),
                 start_yaw_rad=math.radians(float(data["start"]["yaw_deg"])),
+                start_arc_m=float(data["start"]["arc_m"]),
                 legs=tuple((int(leg["road"]), bool(leg["from_start"])) for leg in data["legs"]),
                 end_m=tuple(float(v) for v in data["end_m"]), length_m=float(data["length_m"]),
                 instructions=tuple(instruction_from_dict(i) for i in data.get("instructions", [])),
@@ -201,13 +206,13 @@ def _try_route(roads, rng, long_roads, length_m, turns, radius_m, p_turn) -> Rou
         arrive_yaw = _heading_along(take_pts[::-1], 5.0) + math.pi
     if len(instructions) < turns:
         return None
-    route = Route(tuple(float(v) for v in start), float(wrap_angle_rad(start_yaw)), tuple(legs), (0.0, 0.0),
-                  float(length_m), tuple(instructions), tuple(junctions))
+    route = Route(tuple(float(v) for v in start), float(wrap_angle_rad(start_yaw)), float(k), tuple(legs),
+                  (0.0, 0.0), float(length_m), tuple(instructions), tuple(junctions))
     line = route.polyline(roads)
-    if junctions and junctions[-1].arc_m > length_m - 40.0:
+    if junctions and junctions[-1].arc_m > length_m - 60.0:
         return None  # the route would end in a junction: its end would not say whether it was taken
-    return Route(route.start_m, route.start_yaw_rad, route.legs, tuple(float(v) for v in line[-1]),
-                 route.length_m, route.instructions, route.junctions)
+    return Route(route.start_m, route.start_yaw_rad, route.start_arc_m, route.legs,
+                 tuple(float(v) for v in line[-1]), route.length_m, route.instructions, route.junctions)
 
 
 def _turn_word(turn_rad: float) -> str:
@@ -215,3 +220,45 @@ def _turn_word(turn_rad: float) -> str:
     if abs(turn) <= 30:
         return "straight"
     return ("left" if turn > 0 else "right") + (f" {abs(turn):.0f} deg" if abs(turn) < 60 or abs(turn) > 120 else "")
+
+
+class RouteProgress:
+    """How far along its route a drone has flown, judged on its TRUE position.
+
+    Progress only grows while the drone is within ``on_route_m`` of the route's centre
+    line, searched in a window around the last progress (so a route crossing itself is
+    followed in order). An instruction at a junction counts as followed once progress is
+    ``followed_past_m`` beyond it: a wrong branch leaves the route well before that.
+    """
+
+    def __init__(self, route: Route, roads: RoadNetwork, on_route_m: float = 12.0, followed_past_m: float = 50.0,
+                 end_radius_m: float = 15.0, window_back_m: float = 30.0, window_ahead_m: float = 80.0):
+        self.route = route
+        self.line = route.polyline(roads)
+        self.arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self.line, axis=0), axis=1))])
+        self.on_route_m, self.followed_past_m, self.end_radius_m = on_route_m, followed_past_m, end_radius_m
+        self.window_back_m, self.window_ahead_m = window_back_m, window_ahead_m
+        self.progress_m = 0.0
+        self.distance_m = 0.0
+
+    def update(self, position_m) -> float:
+        """Advance with one true position (x, y) [m]; returns the distance to the route [m]."""
+        lo = np.searchsorted(self.arc, self.progress_m - self.window_back_m)
+        hi = np.searchsorted(self.arc, self.progress_m + self.window_ahead_m, side="right")
+        d = np.linalg.norm(self.line[lo:hi] - np.asarray(position_m, float), axis=1)
+        k = int(np.argmin(d))
+        self.distance_m = float(d[k])
+        if self.distance_m <= self.on_route_m:
+            self.progress_m = max(self.progress_m, float(self.arc[lo + k]))
+        return self.distance_m
+
+    @property
+    def completed(self) -> bool:
+        """Reached the route's end along the route."""
+        return self.progress_m >= self.arc[-1] - self.end_radius_m and self.distance_m <= self.end_radius_m
+
+    def followed(self) -> list[bool]:
+        """For each of the route's instructions, in order: taken the way the route goes."""
+        reached = {j.instruction: self.progress_m >= j.arc_m + self.followed_past_m
+                   for j in self.route.junctions if j.instruction is not None}
+        return [reached.get(i, False) for i in range(len(self.route.instructions))]

@@ -1,0 +1,75 @@
+"""``uavpatrol patrol`` (one closed-loop patrol) and ``uavpatrol patrol-bench`` (the side-by-side table)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from uavpatrol.sim.env import EnvConfig, GpsConfig
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "patrol", help="fly one patrol in the simulator: policy + controller along a route",
+        description="A policy (a model, or 'oracle' on simulator truth) and the controller fly the simulated "
+                    "drone at 10 Hz along a route with junction instructions. Writes OUT/report.json, "
+                    "track.csv, route.json, route.png and video.mp4 (Fig. 6 overlay).")
+    parser.add_argument("--world", required=True, metavar="SEED_OR_FILE",
+                        help="world seed (0-999 train/tune, >= 1000 evaluation) or road file (.osm, .geojson)")
+    parser.add_argument("--model", required=True, metavar="RUN_OR_FILE|oracle",
+                        help="RUN folder, .pt checkpoint, .onnx export, or 'oracle'")
+    parser.add_argument("--route", default="auto", metavar="FILE|auto",
+                        help="route.json (see uavpatrol.patrol.route), or auto: 1 km with 3 junction instructions")
+    parser.add_argument("--instructions", metavar="FILE",
+                        help="instructions JSON (see uavpatrol.patrol.runner); default: the route's own")
+    parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder (replaced)")
+    parser.add_argument("--seed", type=int, help="route and episode seed (default: the world's seed)")
+    parser.add_argument("--altitude", type=float, default=60.0, help="flight altitude [m] (default 60)")
+    parser.add_argument("--no-gps-noise", action="store_true", help="exact GPS fixes")
+    parser.add_argument("--no-video", action="store_true", help="skip video.mp4")
+    parser.add_argument("--map-px", type=int, default=1024, help="route.png size [px]; 0 skips it")
+    parser.add_argument("--threads", type=int, help="ONNX Runtime threads")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.set_defaults(handler=run)
+
+    bench = subparsers.add_parser(
+        "patrol-bench", help="UAVPatrolNet, the oracle and the baselines on the same held-out worlds",
+        description="Fly every policy on WORLDS held-out worlds (seeds from 1000), 1 km routes with 3 "
+                    "instructions, 60 m, GPS noise on; print and save the side-by-side table.")
+    bench.add_argument("--worlds", type=int, default=20, help="number of worlds (default 20)")
+    bench.add_argument("--first-seed", type=int, default=1000, help="first world seed (default 1000, held out)")
+    bench.add_argument("--models", nargs="*", default=None, metavar="NAME=RUN_OR_FILE",
+                       help="policies to fly, e.g. uavpatrolnet=runs/a dronet=runs/b trailnet=runs/c; "
+                            "'oracle' is always added")
+    bench.add_argument("--out", type=Path, default=Path("runs/patrol-bench"), help="output folder")
+    bench.add_argument("--threads", type=int, help="ONNX Runtime threads")
+    bench.set_defaults(handler=run_bench)
+
+
+def _env(args) -> EnvConfig:
+    return EnvConfig(altitude_m=args.altitude, gps=GpsConfig(enabled=not args.no_gps_noise))
+
+
+def run(args: argparse.Namespace) -> int:
+    from uavpatrol.patrol.session import patrol_to_folder
+    from uavpatrol.sim.world import load_world
+
+    world = load_world(args.world)
+    report = patrol_to_folder(world, args.model, args.out, args.route, args.instructions, args.seed,
+                              env_config=_env(args), video=not args.no_video, map_px=args.map_px,
+                              threads=args.threads, progress=not args.no_progress)
+    print(f"direction score {report['direction_score']:.1%}, translation score {report['translation_score']:.1%}, "
+          f"{report['distance_m']:.0f} m, completed {report['completed']}, instructions "
+          f"{report['instructions_followed']}/{report['instructions_total']}, off road {report['off_road_s']:.1f} s "
+          f"({report['end_reason']})")
+    print(f"written to {args.out}")
+    return 0
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    from uavpatrol.patrol.bench import parse_models, patrol_bench
+
+    table = patrol_bench(parse_models(args.models), args.worlds, args.first_seed, args.out, threads=args.threads)
+    print(table)
+    print(f"written to {args.out}")
+    return 0

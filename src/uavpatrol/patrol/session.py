@@ -1,0 +1,129 @@
+"""One patrol from the command line's arguments to its output folder (the I/O around the runner).
+
+``patrol_to_folder`` loads the world, the policy (a model file or ``oracle``), the route
+(``auto``: generated from the world, see :mod:`uavpatrol.patrol.route`) and the
+instructions (the route's own map instructions unless an instructions file is given,
+format in :mod:`uavpatrol.patrol.runner`), flies it and writes, atomically,
+``OUT/report.json``, ``track.csv``, ``route.json``, ``route.png`` and ``video.mp4``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from uavpatrol.control.config import ControllerConfig
+from uavpatrol.control.oracle import OraclePolicy
+from uavpatrol.errors import UserError
+from uavpatrol.fileio import atomic_output_dir
+from uavpatrol.patrol.report import OverlayVideo, draw_route, write_outputs
+from uavpatrol.patrol.route import Route, generate_route
+from uavpatrol.patrol.runner import ModelPolicy, PatrolConfig, PatrolResult, TruthPolicy, parse_instruction_entries, run_patrol
+from uavpatrol.sim.env import EnvConfig, PatrolEnv
+from uavpatrol.sim.map_render import render_map
+
+ORACLE = "oracle"
+
+
+def load_policy(spec: str, world, threads: int | None = None):
+    """``oracle`` or a model (RUN folder, .pt, .onnx); UserError naming a missing or bad file."""
+    if spec == ORACLE:
+        return TruthPolicy(OraclePolicy(world.roads))
+    from uavpatrol.models.predictor import Predictor
+
+    predictor = Predictor.load(spec, intra_op_threads=threads)
+    return ModelPolicy(predictor)
+
+
+def _read_json(path: Path, what: str):
+    try:
+        return json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise UserError(f"{what} file {path} does not exist; give the path of a JSON file") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UserError(f"{what} file {path} is not readable JSON ({exc}); fix or regenerate it") from exc
+
+
+def load_route(spec: str, world, seed: int, length_m: float = 1000.0, turns: int = 3) -> Route:
+    """``auto`` (generated, deterministic per ``seed``) or a route.json path; UserError otherwise."""
+    if spec == "auto":
+        try:
+            return generate_route(world.roads, seed, length_m=length_m, turns=turns)
+        except ValueError as exc:
+            raise UserError(f"world {world.name}: {exc}") from exc
+    try:
+        route = Route.from_dict(_read_json(Path(spec), "route"))
+        route.polyline(world.roads)
+    except (ValueError, KeyError, IndexError) as exc:
+        raise UserError(f"route {spec}: {exc}; give a route.json written for this world or --route auto") from exc
+    return route
+
+
+def load_instructions(path: str | None, route: Route):
+    """(map instructions, timed inputs): the route's own unless ``path`` gives a file."""
+    if path is None:
+        return list(route.instructions), []
+    try:
+        return parse_instruction_entries(_read_json(Path(path), "instructions"))
+    except ValueError as exc:
+        raise UserError(f"instructions {path}: {exc}") from exc
+
+
+def fly(world, policy, route: Route, map_instructions, timed, controller_config: ControllerConfig,
+        env_config: EnvConfig, seed: int, on_frame=None, on_progress=None) -> PatrolResult:
+    env = PatrolEnv(world, env_config)
+    result = run_patrol(env, route, policy, controller_config, map_instructions, timed, PatrolConfig(), seed,
+                        on_frame=on_frame, on_progress=on_progress)
+    result.report["world"] = world.to_meta()
+    result.report["env"] = {"altitude_m": env_config.altitude_m, "hfov_deg": env_config.hfov_deg,
+                            "gps_noise": env_config.gps.enabled, "frame_px": [env_config.width_px,
+                                                                              env_config.height_px]}
+    result.report["seed"] = seed
+    return result
+
+
+def patrol_to_folder(world, policy_spec: str, out: Path, route_spec: str = "auto", instructions: str | None = None,
+                     seed: int | None = None, controller_config: ControllerConfig | None = None,
+                     env_config: EnvConfig | None = None, video: bool = True, map_px: int = 1024,
+                     threads: int | None = None, progress: bool = True) -> dict:
+    """Fly one patrol and write its folder; returns the report."""
+    seed = (world.seed or 0) if seed is None else seed
+    controller_config = controller_config or ControllerConfig()
+    env_config = env_config or EnvConfig()
+    policy = load_policy(policy_spec, world, threads)
+    route = load_route(route_spec, world, seed)
+    map_instructions, timed = load_instructions(instructions, route)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(route.length_m), unit="m", desc=f"patrol {world.name} {policy.name}")
+
+    def advance(progress_m):
+        bar.update(round(progress_m) - bar.n)
+
+    with atomic_output_dir(out) as folder:
+        sink = OverlayVideo(folder / "video.mp4", env_config.width_px, env_config.height_px,
+                            round(1.0 / env_config.dt_s), controller_config.candidate_threshold,
+                            env_config.dt_s) if video else None
+        try:
+            result = fly(world, policy, route, map_instructions, timed, controller_config, env_config, seed,
+                         on_frame=sink, on_progress=advance if bar is not None else None)
+        except BaseException:
+            if sink is not None:
+                sink.abort()
+            raise
+        finally:
+            if bar is not None:
+                bar.close()
+        if sink is not None:
+            sink.close()
+        result.report["model"] = {"spec": policy_spec, "source": getattr(getattr(policy, "predictor", None),
+                                                                         "source", policy_spec)}
+        picture = None
+        if map_px > 0:
+            image, transform = render_map(world, max_size_px=map_px)
+            track = [(r["x_m"], r["y_m"]) for r in result.rows]
+            picture = draw_route(image, transform, route.polyline(world.roads), route, track)
+        write_outputs(folder, result.report, result.rows, picture, route)
+    return result.report
