@@ -113,16 +113,21 @@ def test_unreadable_video_and_box_outside_the_frame_are_refused(walk, tmp_path):
     assert not (tmp_path / "b").exists()
 
 
-def test_black_stretch_is_listed_and_the_rest_kept(tmp_path):
-    footage = render(frames=60, seed=12, black_frames=(30, 33))
+def test_black_stretch_is_listed_and_labelling_resumes_after_it(tmp_path):
+    footage = render(frames=80, seed=12, black_frames=(30, 33))
     video = footage.write(tmp_path / "black.mp4")
     summary = label_video(video, footage.box(0), tmp_path / "out", CONFIG)
     rows = read_table(tmp_path / "out" / "labels.csv")
     skipped = {int(r["frame"]): r["reason"] for r in read_table(tmp_path / "out" / "skipped.csv")}
     assert summary.labelled == len(rows) > 0
-    assert all(int(r["pair_frame"]) < 30 for r in rows)
+    assert set(range(30, 34)) <= set(skipped)
     assert any("no homography" in r or "navigator lost" in r for r in skipped.values())
-    assert set(range(30, 60)) <= set(skipped)
+    # no label spans the black frames; labels resume right after them
+    assert all(int(r["pair_frame"]) < 30 or int(r["frame"]) > 33 for r in rows)
+    assert min(int(r["frame"]) for r in rows if int(r["frame"]) > 33) <= 36
+    for r in rows:
+        direction = footage.true_label(int(r["frame"]), int(r["pair_frame"]))[0]
+        assert abs(float(r["direction"]) - direction) * 90 < 1.0
 
 
 def test_folder_of_frames_and_navigator_leaving(tmp_path):

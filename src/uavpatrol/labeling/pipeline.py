@@ -7,7 +7,8 @@ whose warped centre ``H_{i<-k} c_k`` lies at least the minimum motion away from 
 becomes its pair frame and gives its label (:mod:`uavpatrol.labeling.labels`). So every
 frame can be labelled, not only every twentieth. A broken chain (no homography), a lost
 navigator, the stop rule or the end of the video turn waiting references into skipped
-frames with the reason; nothing gets a made-up label.
+frames with the reason; nothing gets a made-up label. A lost navigator is looked for
+again in each later frame (``fast``), so labelling resumes after a black stretch.
 
 Methods (measured by ``uavpatrol bench label`` on simulator footage, docs/benchmarks.md):
 
@@ -159,8 +160,12 @@ class _Labeller:
         else:
             pair = self.matcher.add(gray, self._box_at(self.centre) if self.centre else None)
             if self.lost_reason:
-                self.writer.skip(k, self.lost_reason)
-                return True
+                found = self.tracker.reacquire(image_for_tracker)
+                if found.centre is None:
+                    self.writer.skip(k, self.lost_reason)
+                    return True
+                self.lost_reason, self.centre, score = "", found.centre, found.score
+                return self._add_reference(k, bgr, score)
             if pair.matrix is None:
                 self._fail_references(f"no homography between frames {k - 1} and {k}: {pair.reason}")
             result = self.tracker.update(image_for_tracker, pair.matrix)
@@ -173,6 +178,11 @@ class _Labeller:
             self.centre, score = result.centre, result.score
             if pair.matrix is not None:
                 self._advance_references(k, pair, score, certain=not score < self.min_certain_score)
+        return self._add_reference(k, bgr, score)
+
+    def _add_reference(self, k: int, bgr: np.ndarray, score: float) -> bool:
+        """Frame ``k`` (navigator at ``self.centre``) waits for its pair frame, or is skipped;
+        False when the stop rule ends labelling."""
         if beyond_stop_distance(self.centre, self.width, self.height, self.rules):
             self.lost_reason = (f"stopped at frame {k}: navigator more than {self.rules.stop_distance_px:.0f} px "
                                 "from the bottom centre (stop rule)")

@@ -133,6 +133,28 @@ class PatchTracker:
             self._template = cv2.getRectSubPix(gray, self._size, self._centre)
         return TrackResult(self._centre, float(score))
 
+    def reacquire(self, gray: np.ndarray) -> TrackResult:
+        """Look for a lost navigator with the last key patch in a wide window (4 box sizes,
+        at least 48 px) around its last position; accept only a confident match
+        (``keep_score``). The camera keeps following the navigator, so after a black or
+        featureless stretch it is usually near where it was."""
+        height, width = gray.shape[:2]
+        tw, th = self._size
+        radius = max(48, 4 * max(tw, th))
+        window_size = (tw + 2 * radius, th + 2 * radius)
+        origin = np.round(self._centre).astype(int)
+        window = cv2.getRectSubPix(gray, window_size, (float(origin[0]), float(origin[1])))
+        response = cv2.matchTemplate(window, self._template, cv2.TM_CCOEFF_NORMED)
+        _, score, _, (px, py) = cv2.minMaxLoc(response)
+        if not np.isfinite(score) or score < self.config.keep_score:
+            return TrackResult(None, float(score) if np.isfinite(score) else 0.0, "navigator not found again")
+        tx, ty, score = self._refine(window, response, px, py, score)
+        centre = (float(origin[0] + tx - radius), float(origin[1] + ty - radius))
+        if not _inside(centre, tw / 2, th / 2, width, height):
+            return TrackResult(None, float(score), "navigator not found again")
+        self._centre, self._velocity = centre, np.zeros(2)
+        return TrackResult(centre, float(score))
+
     def _refine(self, window, response, px: int, py: int, score: float) -> tuple[float, float, float]:
         """Sub-pixel position of the template's top-left corner in ``window`` and its correlation;
         the parabola through the peak where ECC does not converge near it."""
@@ -163,6 +185,10 @@ class CsrtTracker:
         self._tracker = cv2.TrackerCSRT.create()
         self._tracker.init(bgr, (x, y, w, h))
         return box_centre((x, y, w, h))
+
+    def reacquire(self, bgr: np.ndarray) -> TrackResult:
+        """The paper's tool stops at a lost navigator; so does this tracker."""
+        return TrackResult(None, float("nan"), "navigator not found again")
 
     def update(self, bgr: np.ndarray, previous_from_current=None) -> TrackResult:
         """Track in ``bgr``; CSRT predicts on its own, so the homography is not used."""
