@@ -14,7 +14,7 @@ is sent as soon as it is due. Each tick:
 
 The operator stop works even when a tick is stuck: the bus runs the loop's stop handler in
 the station's thread, which holds the drone through the link at once; a tick that was in
-progress when the stop came sends nothing.
+progress when the stop came sends nothing (its command is logged with ``sent = false``).
 """
 
 from __future__ import annotations
@@ -67,6 +67,7 @@ class RuntimeLoop:
         self._t0 = time.monotonic()
         self._end = threading.Event()
         self._stop_requested = threading.Event()
+        self._send_lock = threading.Lock()
         self._frame: FrameInfo | None = None
         self._frames_seen = 0
         self._prediction: PredictionInfo | None = None
@@ -87,6 +88,8 @@ class RuntimeLoop:
     def _operator_stop_now(self) -> None:
         self._stop_requested.set()
         self.link.hold()
+        with self._send_lock:  # after any command the loop is sending right now
+            self.link.hold()
 
     def stop(self) -> None:
         """End :meth:`run` after the current tick (the drone is left holding)."""
@@ -150,18 +153,20 @@ class RuntimeLoop:
         result = self.pilot.tick(now, telemetry_msg, None if self._frame is None else self._frame.capture_time_s,
                                  -1 if self._frame is None else self._frame.index, self._prediction, operator)
         self._publish_faults(now, result.faults)
-        if self._stop_requested.is_set() and not any(m.action == "stop" for m in operator):
-            # the stop handler already held the drone; the next tick takes the stop message
-            self._stop_requested.clear()
-            return
-        self._stop_requested.clear()
         command = result.command
-        if result.link_action == "return":
-            self.link.return_home()
-        elif result.link_action == "land":
-            self.link.land()
-        elif command.source not in ("return", "land") or result.step is not None:
-            self.link.send_velocity(command.forward_mps, command.right_mps, command.yaw_rate_rps, command.up_mps)
+        with self._send_lock:
+            if self._stop_requested.is_set() and not any(m.action == "stop" for m in operator):
+                # a stop came during this tick: its handler holds the drone; the next tick takes it
+                command = replace(command, sent=False)
+            else:
+                self._stop_requested.clear()
+                if result.link_action == "return":
+                    self.link.return_home()
+                elif result.link_action == "land":
+                    self.link.land()
+                elif command.source not in ("return", "land") or result.step is not None:
+                    self.link.send_velocity(command.forward_mps, command.right_mps, command.yaw_rate_rps,
+                                            command.up_mps)
         sent = time.monotonic()
         if frame is not None:
             self.latencies_s.append(sent - frame.capture_time_s)

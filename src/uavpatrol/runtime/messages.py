@@ -295,7 +295,8 @@ class PredictionInfo(_Message):
 class Command(_Message):
     """The body-frame command the loop sent: ``forward_mps``, ``right_mps`` [m/s],
     ``yaw_rate_rps`` [rad/s, + = left], ``up_mps`` [m/s, + = up]; ``source`` one of
-    :data:`COMMAND_SOURCES`; ``frame_index`` the frame it answers (-1: none)."""
+    :data:`COMMAND_SOURCES`; ``frame_index`` the frame it answers (-1: none); ``sent`` false
+    when an operator stop overtook it (the decision is logged, the drone held instead)."""
 
     kind: ClassVar[str] = "command"
     rate_hz: ClassVar[float | None] = 10.0
@@ -307,6 +308,7 @@ class Command(_Message):
     source: str
     frame_index: int = -1
     up_mps: float = 0.0
+    sent: bool = True
 
     def __post_init__(self):
         _floats_as_float(self)
@@ -317,6 +319,7 @@ class Command(_Message):
         _number("up_mps", self.up_mps, -20.0, 20.0)
         _text("source", self.source, COMMAND_SOURCES)
         _integer("frame_index", self.frame_index, -1)
+        _flag("sent", self.sent)
 
 
 @dataclass(frozen=True)

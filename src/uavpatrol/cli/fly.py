@@ -1,0 +1,95 @@
+"""``uavpatrol fly``: fly a patrol with a policy over any drone link (sim, MAVLink, DJI app)."""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+
+from uavpatrol.errors import UserError
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "fly", help="fly a patrol: policy + controller at 10 Hz over a drone link",
+        description="Fly a patrol over a drone link. --link sim (the simulator of `uavpatrol simulate-serve`), "
+                    "sim:HOST:PORT, mavlink:udp://127.0.0.1:14540 (PX4 / ArduPilot or the simulator), or "
+                    "djiapp:HOST:6665 (the authors' DJI Android app protocol). Ctrl-C stops the drone (hold).")
+    p.add_argument("--link", default="sim", help="sim | sim:HOST:PORT | mavlink:URL | djiapp:HOST:PORT")
+    p.add_argument("--model", required=True, help="RUN folder, .pt or .onnx model, or 'oracle' (simulator truth)")
+    p.add_argument("--world", help="world seed or road file: needed by --model oracle, and the station's map")
+    p.add_argument("--instructions", help="JSON instructions (a list, or a route.json)")
+    p.add_argument("--video", help="camera stream for mavlink/djiapp links (rtsp://, http://...mjpg, udp://, "
+                                   "a camera index or a file)")
+    p.add_argument("--dji-telemetry-port", type=int, default=6666,
+                   help="port the DJI app sends its telemetry to (default 6666)")
+    p.add_argument("--geo-origin", metavar="LAT,LON",
+                   help="WGS84 point of local (0, 0) [deg] (default: the world's origin with --world, else the "
+                        "first GPS fix)")
+    p.add_argument("--altitude", type=float, default=60.0, help="take-off altitude [m] (default 60)")
+    p.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    p.add_argument("--log", help="flight log (JSON lines; default runs/flights/fly-TIME.jsonl)")
+    p.add_argument("--failsafe", choices=("return", "land"), default="return",
+                   help="what a drone silent for --failsafe-after seconds is told to do (default return)")
+    p.add_argument("--failsafe-after", type=float, default=10.0, help="seconds of silence before it (default 10)")
+    p.add_argument("--station", action=argparse.BooleanOptionalAction, default=True,
+                   help="serve the ground station page while flying (default on)")
+    p.add_argument("--station-port", type=int, default=8765, help="ground-station port (default 8765)")
+    p.set_defaults(handler=run)
+
+
+def _geo_origin(text, world):
+    from uavpatrol.link.geo import GeoOrigin
+
+    if text:
+        try:
+            lat, lon = (float(v) for v in text.split(","))
+            return GeoOrigin(lat, lon)
+        except ValueError as exc:
+            raise UserError(f"--geo-origin {text!r} is not LAT,LON in degrees ({exc})") from None
+    return GeoOrigin(*world.origin_lat_lon) if world is not None else None
+
+
+def run(args) -> int:
+    from uavpatrol.runtime.bus import MessageBus
+    from uavpatrol.runtime.flight import FlightPlan, fly, load_instructions, load_policy, open_link
+    from uavpatrol.runtime.loop import LoopConfig
+    from uavpatrol.runtime.watchdog import WatchdogConfig
+
+    world = None
+    if args.world is not None:
+        from uavpatrol.sim.world import load_world
+
+        world = load_world(int(args.world) if args.world.isdigit() else args.world)
+    policy = load_policy(args.model, world)
+    try:
+        watchdog = WatchdogConfig(failsafe_after_s=args.failsafe_after, failsafe_action=args.failsafe)
+        loop = LoopConfig(duration_s=args.duration)
+    except ValueError as exc:
+        raise UserError(str(exc)) from exc
+    log = args.log or f"runs/flights/fly-{datetime.datetime.now():%Y%m%d-%H%M%S}.jsonl"
+    plan = FlightPlan(altitude_m=args.altitude,
+                      instructions=tuple(load_instructions(args.instructions)) if args.instructions else (),
+                      watchdog=watchdog, loop=loop, log_path=log)
+    link = open_link(args.link, args.video, args.dji_telemetry_port, _geo_origin(args.geo_origin, world))
+    bus = MessageBus()
+    station = []
+
+    def start_station(_loop):
+        if not args.station:
+            return
+        from uavpatrol.station.launch import StationConfig, build_station, start_station_thread
+        from uavpatrol.station.maps import map_from_world
+
+        config = StationConfig(port=args.station_port)
+        hub = build_station(config, map_view=map_from_world(world) if world is not None else None, bus=bus)
+        station.append(start_station_thread(hub, config.host, config.port))
+        print(f"ground station on {station[0].url}", flush=True)
+
+    print(f"flying {args.model} over {link.name}; Ctrl-C holds the drone and ends the flight", flush=True)
+    try:
+        stats = fly(link, policy, plan, bus, on_ready=start_station)
+    finally:
+        for s in station:
+            s.stop()
+    print(f"{stats.get('ticks')} ticks, final state {stats.get('state')}; log {stats['log']}")
+    return 0

@@ -1,0 +1,78 @@
+"""``uavpatrol simulate-serve``: the simulator as its own process, flown over real protocols."""
+
+from __future__ import annotations
+
+import signal
+
+from uavpatrol.errors import UserError
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "simulate-serve", help="run the simulator as a drone: sim protocol, MAVLink, DJI app, MJPEG video",
+        description="Serve one simulated drone until Ctrl-C. Fly it with `uavpatrol fly --link sim`, "
+                    "`--link mavlink:udp://127.0.0.1:14540 --video http://127.0.0.1:8554/video.mjpg`, or "
+                    "`--link djiapp:127.0.0.1:6665 --video ...`.")
+    p.add_argument("--world", default="0", help="world seed (0-999 train/tune, >= 1000 evaluation) or road file")
+    p.add_argument("--seed", type=int, default=0, help="episode seed: start road, GPS noise, camera effects")
+    p.add_argument("--host", default="127.0.0.1", help="address the TCP / HTTP endpoints bind (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=5760, help="sim-protocol TCP port (default 5760; -1 = off)")
+    p.add_argument("--mavlink", default="udpout:127.0.0.1:14540",
+                   help="where the MAVLink side sends, pymavlink form (default udpout:127.0.0.1:14540; 'off')")
+    p.add_argument("--autopilot", choices=("px4", "ardupilot"), default="px4", help="MAVLink dialect of modes")
+    p.add_argument("--dji-port", type=int, default=6665, help="DJI-app mission port (default 6665; -1 = off)")
+    p.add_argument("--dji-station-port", type=int, default=6666, help="station port the app sends telemetry to")
+    p.add_argument("--dji-telemetry-period", type=float, default=0.1,
+                   help="seconds between app telemetry messages (default 0.1; the authors' app: 2)")
+    p.add_argument("--video-port", type=int, default=8554, help="MJPEG camera port (default 8554; -1 = off)")
+    p.add_argument("--altitude", type=float, default=60.0, help="patrol altitude [m]")
+    p.add_argument("--on-ground", action="store_true", help="start landed and disarmed (arm + take off first)")
+    p.add_argument("--no-gps-noise", action="store_true", help="report the true position instead of a GPS fix")
+    p.add_argument("--duration", type=float, help="stop after this many seconds")
+    p.set_defaults(handler=run)
+
+
+def run(args) -> int:
+    from uavpatrol.sim.env import EnvConfig, GpsConfig, PatrolEnv
+    from uavpatrol.sim.server import ServeConfig, SimServer
+    from uavpatrol.sim.world import load_world
+
+    def port(value):
+        return None if value < 0 else value
+
+    try:
+        config = ServeConfig(host=args.host, sim_port=port(args.port),
+                             mavlink=None if args.mavlink == "off" else args.mavlink, autopilot=args.autopilot,
+                             dji_app_port=port(args.dji_port), dji_station_port=args.dji_station_port,
+                             dji_telemetry_period_s=args.dji_telemetry_period, video_port=port(args.video_port),
+                             start_flying=not args.on_ground, duration_s=args.duration)
+        env = PatrolEnv(load_world(int(args.world) if args.world.isdigit() else args.world),
+                        EnvConfig(altitude_m=args.altitude, gps=GpsConfig(enabled=not args.no_gps_noise)))
+    except ValueError as exc:
+        raise UserError(str(exc)) from exc
+    server = SimServer(env, config, seed=args.seed)
+    try:
+        server.open()
+    except OSError as exc:
+        raise UserError(f"cannot open the simulator's endpoints ({exc}); free the ports or choose others") from exc
+    if config.sim_port is not None:
+        print(f"sim protocol    tcp://{args.host}:{server.sim_server.port}   (uavpatrol fly --link sim:{args.host}:"
+              f"{server.sim_server.port})")
+    if config.mavlink:
+        print(f"MAVLink ({args.autopilot})  sending to {config.mavlink}")
+    if config.dji_app_port is not None:
+        print(f"DJI app         missions on {args.host}:{config.dji_app_port}, telemetry to the station's "
+              f":{config.dji_station_port}")
+    if server.video_server is not None:
+        print(f"camera          {server.video_server.url}")
+    signal.signal(signal.SIGTERM, lambda *_: server.stop())
+    try:
+        server.run()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.close()
+    scores = server.mean_scores()
+    if scores is not None:
+        print(f"patrol scores over {len(server.scores)} steps: direction {scores[0]:.1f}, translation {scores[1]:.1f}")
+    return 0

@@ -1,0 +1,163 @@
+"""One flight, as ``uavpatrol fly`` runs it: open the link, take off, fly the loop, land the log.
+
+- :func:`open_link` builds a :class:`~uavpatrol.link.base.DroneLink` from a ``--link`` text:
+  ``sim`` (127.0.0.1:5760), ``sim:HOST:PORT``, ``mavlink:URL`` (``udp://127.0.0.1:14540``,
+  ``udpout://``, ``tcp://``, ``/dev/ttyACM0:57600``), ``djiapp:HOST[:PORT]`` (6665).
+- :func:`load_policy`: ``oracle`` (needs the world) or a RUN folder / ``.pt`` / ``.onnx``.
+- :func:`load_instructions`: a JSON list of instructions, ``{"instructions": [...]}``, or a
+  route file (``uavpatrol-route/1``) whose instructions are taken.
+- :func:`fly` ties them together with the pilot, the flight log and the message bus.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from uavpatrol.control.config import ControllerConfig
+from uavpatrol.control.instructions import Instruction, instruction_from_dict
+from uavpatrol.errors import UserError
+from uavpatrol.link.base import DroneLink, LinkError
+from uavpatrol.link.geo import GeoOrigin
+from uavpatrol.runtime.bus import MessageBus
+from uavpatrol.runtime.flightlog import FlightLogWriter
+from uavpatrol.runtime.loop import LoopConfig, RuntimeLoop, operator_stop
+from uavpatrol.runtime.pilot import Pilot
+from uavpatrol.runtime.watchdog import WatchdogConfig
+
+LINK_FORMS = "sim, sim:HOST:PORT, mavlink:udp://HOST:PORT, djiapp:HOST:PORT"
+
+
+def _host_port(text: str, default_port: int, spec: str) -> tuple[str, int]:
+    host, sep, port = text.rpartition(":")
+    if not sep:
+        return text, default_port
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise UserError(f"--link {spec!r}: {text!r} is not HOST:PORT; use one of {LINK_FORMS}")
+    return host, int(port)
+
+
+def open_link(spec: str, video_url: str | None = None, dji_telemetry_port: int = 6666,
+              geo_origin: GeoOrigin | None = None) -> DroneLink:
+    """The link a ``--link`` text names (not yet connected); UserError for anything else."""
+    from uavpatrol.link.djiapp import DjiAppLink
+    from uavpatrol.link.mavlink import MavlinkLink
+    from uavpatrol.link.sim import DEFAULT_PORT, SimLink
+
+    kind, _, rest = spec.partition(":")
+    if kind == "sim":
+        if video_url:
+            raise UserError("--video is for mavlink and djiapp links; the sim link carries its own frames")
+        return SimLink(*_host_port(rest, DEFAULT_PORT, spec)) if rest else SimLink()
+    if kind == "mavlink" and rest:
+        try:
+            return MavlinkLink(rest, video_url=video_url, geo_origin=geo_origin)
+        except ValueError as exc:
+            raise UserError(f"--link {spec!r}: {exc}") from exc
+    if kind == "djiapp" and rest:
+        host, port = _host_port(rest, 6665, spec)
+        return DjiAppLink(host, port, telemetry_port=dji_telemetry_port, video_url=video_url, geo_origin=geo_origin)
+    raise UserError(f"--link {spec!r} not understood; use one of {LINK_FORMS}")
+
+
+def load_policy(model: str, world=None):
+    """``oracle`` (simulator truth at the reported pose; needs ``world``) or a model file."""
+    from uavpatrol.runtime.policy import ModelPolicy, TelemetryOraclePolicy
+
+    if model == "oracle":
+        if world is None:
+            raise UserError("--model oracle needs --world (the oracle reads the world's road map)")
+        from uavpatrol.control.oracle import OraclePolicy
+
+        return TelemetryOraclePolicy(OraclePolicy(world.roads))
+    from uavpatrol.models.predictor import Predictor
+
+    return ModelPolicy(Predictor.load(model))
+
+
+def load_instructions(path) -> list[Instruction]:
+    """Instructions from a JSON file; UserError naming the file and entry when one is invalid."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UserError(f"cannot read instructions {path}: {exc}") from exc
+    entries = data.get("instructions") if isinstance(data, dict) else data
+    if not isinstance(entries, list):
+        raise UserError(f"{path}: expected a JSON list of instructions or an object with an 'instructions' list")
+    out = []
+    for i, entry in enumerate(entries):
+        try:
+            if not isinstance(entry, dict):
+                raise ValueError("an instruction is a JSON object")
+            out.append(instruction_from_dict(entry))
+        except (ValueError, TypeError) as exc:
+            raise UserError(f"{path}: instruction {i}: {exc}") from exc
+    return out
+
+
+@dataclass(frozen=True)
+class FlightPlan:
+    """Everything :func:`fly` needs besides the link and the policy."""
+
+    altitude_m: float = 60.0
+    instructions: tuple[Instruction, ...] = ()
+    controller: ControllerConfig = ControllerConfig()
+    watchdog: WatchdogConfig = WatchdogConfig()
+    loop: LoopConfig = LoopConfig()
+    log_path: str | None = None
+    connect_timeout_s: float = 15.0
+
+
+def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None, on_ready=None) -> dict:
+    """Connect, take off, fly until the duration ends, the patrol lands or Ctrl-C (an
+    operator stop: the drone holds), then disconnect. Returns the loop's statistics plus the
+    log path. ``on_ready(loop)`` is called once the loop exists (e.g. to start a station)."""
+    bus = bus or MessageBus()
+    try:
+        link.connect(plan.connect_timeout_s)
+    except LinkError as exc:
+        raise UserError(str(exc)) from exc
+    writer = None
+    try:
+        try:
+            link.arm_and_takeoff(plan.altitude_m)
+        except LinkError as exc:
+            raise UserError(f"take-off failed: {exc}") from exc
+        deadline = time.monotonic() + plan.connect_timeout_s
+        while (first := link.telemetry()) is None:
+            if time.monotonic() > deadline:
+                raise UserError(f"{link.name} sent no telemetry within {plan.connect_timeout_s:.0f} s")
+            time.sleep(0.02)
+        home_m = (first.x_m, first.y_m)
+        pilot = Pilot(plan.controller, plan.watchdog, link.expected_telemetry_period_s, home_m,
+                      list(plan.instructions))
+        if plan.log_path:
+            writer = FlightLogWriter(plan.log_path, {
+                "link": link.name, "controller": plan.controller.to_dict(),
+                "watchdog": {"stale_input_s": plan.watchdog.stale_input_s, "link_silent_s": plan.watchdog.link_silent_s,
+                             "failsafe_after_s": plan.watchdog.failsafe_after_s,
+                             "failsafe_action": plan.watchdog.failsafe_action},
+                "telemetry_period_s": link.expected_telemetry_period_s, "home_m": list(home_m),
+                "instructions": [i.to_dict() for i in plan.instructions],
+            })
+            bus.add_callback(writer.write)
+        loop = RuntimeLoop(link, policy, pilot, bus, plan.loop)
+        if on_ready is not None:
+            on_ready(loop)
+        try:
+            stats = loop.run()
+        except KeyboardInterrupt:
+            operator_stop(bus)
+            time.sleep(0.2)
+            loop.stop()
+            stats = {"ticks": -1, "interrupted": True}
+        stats["log"] = plan.log_path
+        stats["state"] = pilot.state
+        return stats
+    finally:
+        link.disconnect()
+        if writer is not None:
+            writer.close()
