@@ -106,7 +106,7 @@ def test_missing_labels_csv(workspace, capsys):
     (root / "empty").mkdir(exist_ok=True)
     assert main(["evaluate", "--data", str(root / "empty"), "--models", str(runs[0]), "--out", str(root / "r")]) == 2
     err = capsys.readouterr().err
-    assert f"{root / 'empty' / 'labels.csv'} does not exist" in err and "dataset folder" in err
+    assert f"{root / 'empty'} has no labels.csv" in err and "auto-labeler" in err
 
 
 def test_repeated_folder(workspace, capsys):
@@ -122,7 +122,7 @@ def test_missing_image(workspace, capsys, tmp_path):
     (test / "views" / "001.png").unlink()
     assert main(["evaluate", "--data", str(test), "--models", str(runs[0]), "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
-    assert "1 image(s) listed in" in err and "views/001.png" in err
+    assert f"image {test / 'views' / '001.png'} does not exist" in err
     assert not (tmp_path / "r").exists()
 
 
@@ -132,7 +132,7 @@ def test_unreadable_image_and_model(workspace, capsys, tmp_path):
     (test / "views" / "002.png").write_bytes(b"not a png")
     assert main(["evaluate", "--data", str(test), "--models", str(runs[-1]), "--out", str(tmp_path / "r"),
                  "--no-progress"]) == 2
-    assert f"cannot read image {test / 'views' / '002.png'}" in capsys.readouterr().err
+    assert f"image {test / 'views' / '002.png'} cannot be read" in capsys.readouterr().err
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"garbage")
     assert main(["evaluate", "--data", str(test), "--models", str(bad), "--out", str(tmp_path / "r")]) == 2
@@ -140,20 +140,16 @@ def test_unreadable_image_and_model(workspace, capsys, tmp_path):
     assert not (tmp_path / "r").exists()
 
 
-def test_non_finite_label_refused_empty_label_skipped(workspace, capsys, tmp_path):
+def test_non_finite_or_empty_translation_refused(workspace, capsys, tmp_path):
     _, _, runs = workspace
     test = write_test_folder(tmp_path / "t", n=3)
     text = (test / "labels.csv").read_text().splitlines()
     header = text[0].split(",")
     row = text[2].split(",")
-    row[header.index("translation")] = "nan"
-    (test / "labels.csv").write_text("\n".join([text[0], text[1], ",".join(row), text[3]]) + "\n")
-    assert main(["evaluate", "--data", str(test), "--models", str(runs[-1]), "--out", str(tmp_path / "r")]) == 2
-    assert f"{test / 'labels.csv'} line 3: translation 'nan' is not a finite number" in capsys.readouterr().err
-    row[header.index("translation")] = ""
-    (test / "labels.csv").write_text("\n".join([text[0], text[1], ",".join(row), text[3]]) + "\n")
-    assert main(["evaluate", "--data", str(test), "--models", str(runs[1]), "--out", str(tmp_path / "r"),
-                 "--overlays", "0", "--no-progress"]) == 0
-    report = json.loads((tmp_path / "r" / "metrics.json").read_text())
-    assert report["counts"]["translation_labels"] == 2 and report["models"][0]["table"]["n_t"] == 2
-    assert not (tmp_path / "r" / "overlays").exists()
+    for bad, message in (("nan", "row 3: translation is 'nan'"), ("", "row 3: column 'translation' is empty")):
+        row[header.index("translation")] = bad
+        (test / "labels.csv").write_text("\n".join([text[0], text[1], ",".join(row), text[3]]) + "\n")
+        assert main(["evaluate", "--data", str(test), "--models", str(runs[-1]), "--out", str(tmp_path / "r")]) == 2
+        err = capsys.readouterr().err
+        assert str(test / "labels.csv") in err and message in err
+    assert not (tmp_path / "r").exists()

@@ -28,7 +28,7 @@ from uavpatrol.evaluation.metrics import (
 from uavpatrol.evaluation.overlay import draw_prediction
 from uavpatrol.evaluation.random_baseline import random_outputs
 from uavpatrol.evaluation.report import ScoredModel, build_report, render_markdown, unique_names
-from uavpatrol.evaluation.testset import TestSet, load_test_set, read_view
+from uavpatrol.evaluation.testset import TestSet, load_test_set
 from uavpatrol.fileio import atomic_output_dir, atomic_write_bytes, atomic_write_json, atomic_write_text
 
 DEFAULT_BATCH_SIZE = 64
@@ -62,12 +62,11 @@ def load_predictor(path, device: str = "cpu"):
 
 
 def predict_all(test_set: TestSet, predictors: list, batch_size: int, progress: bool) -> list[list]:
-    """Every predictor's predictions on every test view, reading each image once."""
+    """Every predictor's predictions on every test view, in batches of ``batch_size``."""
     results = [[] for _ in predictors]
-    paths = test_set.image_paths
-    with tqdm(total=len(paths), desc="evaluate", unit="view", disable=not progress) as bar:
-        for start in range(0, len(paths), batch_size):
-            views = [read_view(p) for p in paths[start:start + batch_size]]
+    with tqdm(total=len(test_set), desc="evaluate", unit="view", disable=not progress) as bar:
+        for start in range(0, len(test_set), batch_size):
+            views = list(test_set.views[start:start + batch_size])
             for predictor, result in zip(predictors, results):
                 result.extend(predictor.predict_views(views))
             bar.update(len(views))
@@ -96,7 +95,7 @@ def file_stem(name: str) -> str:
 def write_overlays(folder: Path, test_set: TestSet, evaluated: list[Evaluated], count: int) -> None:
     labels = test_set.labels
     for index in overlay_indices(len(test_set), count):
-        view = read_view(test_set.image_paths[index])
+        view = test_set.views[index]
         for model in evaluated:
             p = model.predictions[index]
             chosen = straightest_direction(direction_candidates(p.mixture))
@@ -133,8 +132,8 @@ def evaluate(test_dirs, model_paths, out_dir, overlays_per_model: int = 4,
     """Evaluate ``model_paths`` on ``test_dirs``, write the report folder ``out_dir``; return metrics.json's dict."""
     if batch_size < 1:
         raise UserError(f"batch size must be at least 1, got {batch_size}")
+    predictors = [load_predictor(p, device) for p in model_paths]  # first: a bad path fails before a long read
     test_set = load_test_set(test_dirs)
-    predictors = [load_predictor(p, device) for p in model_paths]
     names = unique_names([p.model_name for p in predictors], [str(p) for p in model_paths])
     all_predictions = predict_all(test_set, predictors, batch_size, progress)
     evaluated = [Evaluated(n, p.model_name, str(src), preds)
