@@ -140,11 +140,11 @@ def _geotiff(path: Path, origin: tuple[float, float]) -> OrthophotoGround:
                                 "georeference it (e.g. gdal_translate -a_ullr ... -a_srs EPSG:4326) or give "
                                 "a PNG with --gsd METRES_PER_PIXEL")
             keys = _geokeys(page)
+            sx, sy = float(scale.value[0]), float(scale.value[1])
+            i0, j0, _, x0, y0, _ = (float(v) for v in tie.value[:6])
             image = page.asarray()
     except (OSError, tifffile.TiffFileError, ValueError) as exc:
         raise UserError(f"cannot read orthophoto {path} ({exc}); give a readable GeoTIFF, PNG or JPEG") from exc
-    sx, sy = float(scale.value[0]), float(scale.value[1])
-    i0, j0, _, x0, y0, _ = (float(v) for v in tie.value[:6])
     if not (sx > 0 and sy > 0):
         raise UserError(f"orthophoto {path} has a non-positive pixel scale ({sx}, {sy}); fix its georeference")
     bgr = _to_bgr(image, path)
