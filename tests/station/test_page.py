@@ -157,6 +157,9 @@ def test_token_rules_over_http_websocket_and_page(browser, artifacts):
     hub = build_station(StationConfig(host="127.0.0.1", port=0, token=TOKEN), bus=bus)
     station = start_station_thread(hub, port=0)
     try:
+        with urllib.request.urlopen(station.url, timeout=5) as response:
+            policy = response.headers["Content-Security-Policy"]
+        assert "default-src 'self'" in policy and "script-src 'self'" in policy and "http" not in policy
         button = {"type": "button", "name": "stop"}
         assert _post(station.url, button)[0] == 401
         assert _post(station.url, button, token="wrong-token-000000")[0] == 403
@@ -196,5 +199,5 @@ def test_token_rules_over_http_websocket_and_page(browser, artifacts):
 def test_cli_refuses_to_bind_off_loopback_without_a_token():
     result = subprocess.run([sys.executable, "-m", "uavpatrol.cli.main", "station", "--host", "0.0.0.0"],
                             capture_output=True, text=True, timeout=60)
-    assert result.returncode == 2
+    assert result.returncode == 2, result.stderr
     assert "refusing to bind the ground station to 0.0.0.0 without a token" in result.stderr

@@ -57,6 +57,9 @@ def test_flight_state_views_rates_latency_link_and_warnings():
                                     source="policy", frame_index=20))
     assert cmd["source"] == "policy"
     assert flight.control_latency_ms == pytest.approx(35.0)
+    flight.on_message(Command(time_s=4.135, forward_mps=5.0, right_mps=0.5, yaw_rate_rps=-0.1,
+                              source="hold", frame_index=20))   # a later tick, no new frame
+    assert flight.control_latency_ms == pytest.approx(35.0)
     status = flight.on_message(Status(time_s=5.0, state="flying", instruction="#1 left"))
     assert status["instruction"] == "#1 left"
     warning = flight.on_message(Fault(time_s=5.5, fault="stale_frame", severity="warning", detail="no frame 0.4 s"))

@@ -7,8 +7,8 @@ A patrol flies exactly the code path of ``uavpatrol fly --link sim``: the simula
 background thread, publishing to a fresh :class:`~uavpatrol.runtime.bus.MessageBus` the hub
 follows. The loop sends a camera preview with every frame (the page's >= 10 fps view).
 
-Models: ``oracle`` (:class:`~uavpatrol.runtime.policy.OraclePolicy`, perception from
-simulator truth) or a RUN folder / ``.pt`` / ``.onnx`` file through
+Models: ``oracle`` (:class:`~uavpatrol.control.oracle.OraclePolicy` at the reported pose,
+perception from simulator truth) or a RUN folder / ``.pt`` / ``.onnx`` file through
 :class:`~uavpatrol.runtime.policy.ModelPolicy`.
 
 The runtime reports what became of each instruction in the controller's notes
@@ -128,14 +128,16 @@ class SimulatedPatrols:
                 self._maps[spec] = map_from_world(world, revision=len(self._maps), max_size_px=self.map_size_px)
             return self._maps[spec]
 
-    def policy(self, model: str, world, hfov_deg: float, pitch_rad: float):
+    def policy(self, model: str, world):
         """The policy named ``model`` (ValueError if this station does not offer it)."""
-        from uavpatrol.runtime.policy import ModelPolicy, OraclePolicy
+        from uavpatrol.runtime.policy import ModelPolicy, TelemetryOraclePolicy
 
         if model not in self.models:
             raise ValueError(f"model {model!r} is not offered by this station; choose one of {', '.join(self.models)}")
         if model == "oracle":
-            return OraclePolicy(world.roads, hfov_deg, pitch_rad)
+            from uavpatrol.control.oracle import OraclePolicy
+
+            return TelemetryOraclePolicy(OraclePolicy(world.roads))
         from uavpatrol.models.predictor import Predictor
 
         return ModelPolicy(Predictor.load(model, intra_op_threads=1))
@@ -154,7 +156,7 @@ class SimulatedPatrols:
         except UserError as exc:
             raise ValueError(str(exc)) from exc
         env = PatrolEnv(world_obj, EnvConfig(altitude_m=altitude_m))
-        policy = self.policy(model, world_obj, env.config.hfov_deg, env.config.pitch_from_nadir_rad)
+        policy = self.policy(model, world_obj)
         server = SimServer(env, ServeConfig(host="127.0.0.1", sim_port=0, mavlink=None), seed=self.seed)
         server.open()
         server_thread = threading.Thread(target=server.run, name="simulated-drone", daemon=True)

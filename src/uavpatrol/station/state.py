@@ -134,7 +134,8 @@ class FlightState:
             return {"type": "prediction", **self.prediction}
         if isinstance(message, Command):
             self.command = message
-            capture = self._capture_time_by_index.get(message.frame_index)
+            # only the first command answering a frame measures the latency; later ones reuse it
+            capture = self._capture_time_by_index.pop(message.frame_index, None)
             if capture is not None:
                 self.control_latency_ms = max(0.0, (message.time_s - capture) * 1000.0)
             return {"type": "command", **self.command_view()}

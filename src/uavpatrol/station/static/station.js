@@ -27,7 +27,8 @@ const station = {
 };
 window.station = station;   // for the console and the end-to-end tests
 
-const view = { cx: 0, cy: 0, scale: 1, width: 1, height: 1, fitted: false };
+const view = { cx: 0, cy: 0, scale: 1, width: 1, height: 1, fitted: false, onDrone: false };
+const FLIGHT_VIEW_M = 400;   // what the map shows across when a flight begins [m]
 const dirty = { base: true, track: true, overlay: true, charts: true };
 let mapImage = null, mapInverse = null, trackDrawn = 0;
 let drag = null;   // {kind: "pan"|"marker", id, startX, startY, moved, cx, cy}
@@ -453,6 +454,7 @@ const handlers = {
     setPill("station-link", "ok", m.authorised ? "station: connected" : "station: watching (token needed to steer)");
   },
   reset(m) {
+    view.onDrone = false;
     setTrack(m.track || []);
     station.history = m.history || [];
     station.scores = m.scores || [];
@@ -474,6 +476,12 @@ const handlers = {
   telemetry(m, fromSnapshot) {
     station.state.telemetry = m;
     if (!fromSnapshot) appendTrack(m.x_m, m.y_m);
+    if (!view.onDrone && $("follow").checked) {
+      // a flight begins: close enough to see the roads, the zones and the track
+      view.onDrone = true;
+      view.scale = Math.max(view.scale, Math.min(view.width, view.height) / FLIGHT_VIEW_M);
+      followDrone(true);
+    }
     followDrone(false);
     dirty.overlay = true;
     $("st-speed").textContent = `${m.ground_speed_mps.toFixed(1)} m/s (fwd ${m.forward_mps.toFixed(1)}, right ${m.right_mps.toFixed(1)})`;
