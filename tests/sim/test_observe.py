@@ -116,3 +116,11 @@ def test_map_command_writes_a_png(tmp_path, capsys):
     image = cv2.imread(str(tmp_path / "map.png"))
     assert image is not None and min(image.shape[:2]) > 50
     assert "map.png" in capsys.readouterr().out
+
+
+def test_malformed_road_file_gives_one_error_line_and_no_output(tmp_path, capsys):
+    roads = tmp_path / "roads.geojson"
+    roads.write_text("{ this is not json")
+    code, err = error_run(capsys, tmp_path / "out", "--frames", "2", "--world", str(roads))
+    assert code == 2 and len(err) == 1 and err[0].startswith("uavpatrol: error: ") and "roads.geojson" in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["roads.geojson"]

@@ -8,6 +8,7 @@ with a simple road-following pilot (so that the view keeps moving over new groun
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -32,15 +33,32 @@ def road_following_action(info: dict, speed_mps: float = 5.0) -> tuple[float, fl
     return speed_mps, -0.5 * truth["offset_m"], 1.0 * heading_error
 
 
+class Clock:
+    """Wall time, CPU time of the whole process and of the calling thread [s], from creation."""
+
+    def __init__(self):
+        self.load = os.getloadavg()[0]
+        self._wall, self._cpu, self._thread = time.perf_counter(), time.process_time(), time.thread_time()
+
+    def read(self) -> dict:
+        return {"seconds": time.perf_counter() - self._wall, "cpu_s": time.process_time() - self._cpu,
+                "main_thread_cpu_s": time.thread_time() - self._thread, "load_before": self.load}
+
+
 def time_footage(world, frames: int) -> dict:
+    """Film ``frames`` frames at 1920x1080 to a temporary folder. ``free_2core_fps`` is what two
+    otherwise idle cores would give: the main thread (rendering) and the rest (encoding) run
+    side by side, so the slower of the main thread's CPU time and half the total bounds it."""
     from uavpatrol.sim.observe import ObservationConfig, write_observation
 
     config = ObservationConfig(frames=frames, seed=0)
     with tempfile.TemporaryDirectory() as tmp:
-        start = time.perf_counter()
+        clock = Clock()
         write_observation(world, config, Path(tmp) / "footage", progress=False)
-        seconds = time.perf_counter() - start
-    return {"frames": frames, "seconds": seconds, "fps": frames / seconds}
+        t = clock.read()
+    busiest_s = max(t["main_thread_cpu_s"], t["cpu_s"] / 2)
+    return {**t, "frames": frames, "fps": frames / t["seconds"], "free_2core_fps": frames / busiest_s,
+            "encoder": f"x264 {config.preset}, crf {config.crf}, {config.encoder_threads} threads"}
 
 
 def time_env(world, steps: int) -> dict:
@@ -48,7 +66,7 @@ def time_env(world, steps: int) -> dict:
 
     env = PatrolEnv(world)
     _, info = env.reset(seed=0)
-    start = time.perf_counter()
+    clock = Clock()
     travelled, resets = 0.0, 0
     for _ in range(steps):
         _, _, terminated, truncated, info = env.step(road_following_action(info))
@@ -56,8 +74,8 @@ def time_env(world, steps: int) -> dict:
         if terminated or truncated:
             _, info = env.reset()
             resets += 1
-    seconds = time.perf_counter() - start
-    return {"steps": steps, "seconds": seconds, "steps_per_s": steps / seconds,
+    t = clock.read()
+    return {**t, "steps": steps, "steps_per_s": steps / t["seconds"], "free_core_steps_per_s": steps / t["cpu_s"],
             "travelled_m": travelled, "resets": resets}
 
 
@@ -68,19 +86,30 @@ def run(args) -> BenchResult:
     footage = time_footage(world, args.sim_frames)
     env = time_env(load_world(args.sim_world), args.sim_steps)
     rows = [
-        ("observation footage 1920x1080, incl. H.264 encoding [frames/s]", f"{footage['fps']:.1f}",
+        ("observation footage 1920x1080, incl. H.264 encoding, wall clock [frames/s]", f"{footage['fps']:.1f}",
          f">= {FOOTAGE_TARGET_FPS:.0f}"),
-        ("closed-loop env steps at 400x225 [steps/s]", f"{env['steps_per_s']:.0f}",
+        ("  the same from CPU time, 2 free cores [frames/s]", f"{footage['free_2core_fps']:.1f}",
+         f">= {FOOTAGE_TARGET_FPS:.0f}"),
+        ("  CPU per frame: all threads / rendering thread [ms]",
+         f"{1e3 * footage['cpu_s'] / footage['frames']:.1f} / {1e3 * footage['main_thread_cpu_s'] / footage['frames']:.1f}",
+         "-"),
+        ("closed-loop env steps at 400x225, wall clock [steps/s]", f"{env['steps_per_s']:.0f}",
+         f">= {ENV_TARGET_STEPS_PER_S:.0f}"),
+        ("  the same from CPU time, 1 free core [steps/s]", f"{env['free_core_steps_per_s']:.0f}",
          f">= {ENV_TARGET_STEPS_PER_S:.0f}"),
     ]
     notes = [
-        f"world {world.name}; footage: {footage['frames']} frames in {footage['seconds']:.1f} s, "
-        "render in the main thread, x264 (veryfast, crf 20, 2 threads) in a second thread, cold tile cache",
-        f"env: {env['steps']} steps in {env['seconds']:.1f} s, road-following pilot at 5 m/s, "
-        f"{env['travelled_m']:.0f} m flown, {env['resets']} resets, photometric effects on",
+        f"world {world.name}; footage: {footage['frames']} frames in {footage['seconds']:.1f} s "
+        f"(load average {footage['load_before']:.1f} before), rendering in the main thread, {footage['encoder']} "
+        "in a second thread, tile cache cold at the start",
+        f"env: {env['steps']} steps in {env['seconds']:.1f} s (load average {env['load_before']:.1f} before), "
+        f"road-following pilot at 5 m/s, {env['travelled_m']:.0f} m flown, {env['resets']} resets, "
+        "photometric effects on",
+        "the CPU-time rows say what the code does on idle cores; the wall-clock rows what it did on the "
+        "machine as shared at the time (other jobs running drive them down)",
     ]
-    if footage["fps"] < FOOTAGE_TARGET_FPS or env["steps_per_s"] < ENV_TARGET_STEPS_PER_S:
-        notes.append("below target on this run; the machine's 2 cores are shared, see the figures above")
     return BenchResult("sim", "Simulator speed", rows, notes,
                        numbers={"footage_fps": round(footage["fps"], 2),
-                                "env_steps_per_s": round(env["steps_per_s"], 1)})
+                                "footage_free_2core_fps": round(footage["free_2core_fps"], 2),
+                                "env_steps_per_s": round(env["steps_per_s"], 1),
+                                "env_free_core_steps_per_s": round(env["free_core_steps_per_s"], 1)})

@@ -58,7 +58,8 @@ class ObservationConfig:
     route: tuple[int, ...] = ()
     """Node ids the navigator walks first (random turns after them)."""
     crf: int = 20
-    preset: str = "veryfast"
+    preset: str = "superfast"
+    """x264 preset: superfast costs ~40 % less CPU than veryfast for ~10 % larger files."""
     encoder_threads: int = 2
     """A fixed x264 thread count keeps the encoded video reproducible."""
 
