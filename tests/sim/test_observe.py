@@ -7,7 +7,7 @@ import pytest
 
 from uavpatrol.cli.main import main
 from uavpatrol.geometry.homography import apply_homography
-from uavpatrol.sim.observe import TRUTH_COLUMNS, ObservationConfig, footage
+from uavpatrol.sim.observe import TRUTH_COLUMNS, ObservationConfig, footage, truth_row
 from uavpatrol.sim.photometric import PhotometricConfig
 from uavpatrol.sim.world import load_world
 from uavpatrol.video import read_frames
@@ -124,3 +124,13 @@ def test_malformed_road_file_gives_one_error_line_and_no_output(tmp_path, capsys
     code, err = error_run(capsys, tmp_path / "out", "--frames", "2", "--world", str(roads))
     assert code == 2 and len(err) == 1 and err[0].startswith("uavpatrol: error: ") and "roads.geojson" in err[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["roads.geojson"]
+
+
+def test_camera_effects_change_the_pixels_only(world):
+    runs = []
+    for enabled in (True, False):
+        config = ObservationConfig(frames=3, seed=2, width_px=160, height_px=90,
+                                   photometric=PhotometricConfig(enabled=enabled))
+        runs.append(list(footage(world, config)))
+    assert [truth_row(t) for _, t in runs[0]] == [truth_row(t) for _, t in runs[1]]
+    assert not np.array_equal(runs[0][0][0], runs[1][0][0])

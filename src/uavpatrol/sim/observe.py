@@ -80,15 +80,15 @@ class ObservationConfig:
         return CameraIntrinsics.from_hfov(self.width_px, self.height_px, self.hfov_deg)
 
 
-def footage(world, config: ObservationConfig, photometric: bool = True) -> Iterator[tuple[np.ndarray, FrameTruth]]:
-    """Yield ``(frame_bgr (H, W, 3) uint8, truth)`` for each frame; ``photometric=False`` skips rendering
-    effects only (the walk and the flight stay the same)."""
+def footage(world, config: ObservationConfig) -> Iterator[tuple[np.ndarray, FrameTruth]]:
+    """Yield ``(frame_bgr (H, W, 3) uint8, truth)`` for each frame. The walk, the flight and the
+    camera effects draw on separate random streams: switching effects off changes only the pixels."""
     intrinsics, dt = config.intrinsics, 1.0 / config.fps
     walk_rng, tracker_rng, camera_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(config.seed).spawn(3))
     navigator = Navigator(world.roads, config.navigator, walk_rng, route=config.route)
     drone = TrackingDrone(intrinsics, config.tracker, tracker_rng, navigator.state)
     effects = None
-    if photometric and config.photometric.enabled:
+    if config.photometric.enabled:
         effects = Photometric(config.photometric, camera_rng, intrinsics.width_px, intrinsics.height_px)
     pose, walker = drone.pose, navigator.state
     for index in range(config.frames):
@@ -125,7 +125,7 @@ def truth_row(truth: FrameTruth) -> list[str]:
     ]
 
 
-def observation_meta(world, config: ObservationConfig, photometric: bool) -> dict:
+def observation_meta(world, config: ObservationConfig) -> dict:
     """meta.json: camera, flight, world and seeds; no timestamps, so it is reproducible."""
     return {
         "uavpatrol_version": uavpatrol.__version__,
@@ -140,7 +140,7 @@ def observation_meta(world, config: ObservationConfig, photometric: bool) -> dic
         "route": list(config.route),
         "tracker": dataclasses.asdict(config.tracker),
         "navigator": dataclasses.asdict(config.navigator),
-        "photometric": {**dataclasses.asdict(config.photometric), "enabled": photometric and config.photometric.enabled},
+        "photometric": dataclasses.asdict(config.photometric),
         "video": {"file": "video.mp4", "codec": "h264", "crf": config.crf, "preset": config.preset},
         "truth_columns": TRUTH_COLUMNS,
     }
@@ -181,8 +181,7 @@ class _Encoder:
         self._thread.join()
 
 
-def write_observation(world, config: ObservationConfig, out_dir, photometric: bool = True,
-                      progress: bool = True) -> Path:
+def write_observation(world, config: ObservationConfig, out_dir, progress: bool = True) -> Path:
     """Film ``config.frames`` frames into ``out_dir`` (video.mp4, truth.csv, meta.json); returns it.
 
     The folder is built under a temporary name and renamed at the end, so a failure
@@ -197,7 +196,7 @@ def write_observation(world, config: ObservationConfig, out_dir, photometric: bo
         encoder = _Encoder(writer)
         lines = [",".join(TRUTH_COLUMNS)]
         try:
-            frames = tqdm(footage(world, config, photometric), total=config.frames, unit="frame",
+            frames = tqdm(footage(world, config), total=config.frames, unit="frame",
                           desc="simulate observe", file=sys.stderr, disable=not progress)
             for frame, truth in frames:
                 encoder.put(frame)
@@ -209,5 +208,5 @@ def write_observation(world, config: ObservationConfig, out_dir, photometric: bo
             writer.abort()
             raise
         atomic_write_text(tmp / "truth.csv", "\n".join(lines) + "\n")
-        atomic_write_json(tmp / "meta.json", observation_meta(world, config, photometric))
+        atomic_write_json(tmp / "meta.json", observation_meta(world, config))
     return Path(out_dir)
