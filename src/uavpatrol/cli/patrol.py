@@ -20,6 +20,8 @@ def register(subparsers) -> None:
                         help="RUN folder, .pt checkpoint, .onnx export, or 'oracle'")
     parser.add_argument("--route", default="auto", metavar="FILE|auto",
                         help="route.json (see uavpatrol.patrol.route), or auto: 1 km with 3 junction instructions")
+    parser.add_argument("--route-length", type=float, default=1000.0, help="auto route length [m] (default 1000)")
+    parser.add_argument("--turns", type=int, default=3, help="auto route junction instructions (default 3)")
     parser.add_argument("--instructions", metavar="FILE",
                         help="instructions JSON (see uavpatrol.patrol.runner); default: the route's own")
     parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder (replaced)")
@@ -28,7 +30,7 @@ def register(subparsers) -> None:
     parser.add_argument("--no-gps-noise", action="store_true", help="exact GPS fixes")
     parser.add_argument("--no-video", action="store_true", help="skip video.mp4")
     parser.add_argument("--map-px", type=int, default=1024, help="route.png size [px]; 0 skips it")
-    parser.add_argument("--threads", type=int, help="ONNX Runtime threads")
+    parser.add_argument("--threads", type=int, default=1, help="ONNX Runtime threads (default 1)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(handler=run)
 
@@ -42,7 +44,7 @@ def register(subparsers) -> None:
                        help="policies to fly, e.g. uavpatrolnet=runs/a dronet=runs/b trailnet=runs/c; "
                             "'oracle' is always added")
     bench.add_argument("--out", type=Path, default=Path("runs/patrol-bench"), help="output folder")
-    bench.add_argument("--threads", type=int, help="ONNX Runtime threads")
+    bench.add_argument("--threads", type=int, default=1, help="ONNX Runtime threads (default 1)")
     bench.set_defaults(handler=run_bench)
 
 
@@ -57,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
     world = load_world(args.world)
     report = patrol_to_folder(world, args.model, args.out, args.route, args.instructions, args.seed,
                               env_config=_env(args), video=not args.no_video, map_px=args.map_px,
-                              threads=args.threads, progress=not args.no_progress)
+                              threads=args.threads, progress=not args.no_progress,
+                              route_length_m=args.route_length, turns=args.turns)
     print(f"direction score {report['direction_score']:.1%}, translation score {report['translation_score']:.1%}, "
           f"{report['distance_m']:.0f} m, completed {report['completed']}, instructions "
           f"{report['instructions_followed']}/{report['instructions_total']}, off road {report['off_road_s']:.1f} s "

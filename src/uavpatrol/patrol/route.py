@@ -228,7 +228,8 @@ class RouteProgress:
     Progress only grows while the drone is within ``on_route_m`` of the route's centre
     line, searched in a window around the last progress (so a route crossing itself is
     followed in order). An instruction at a junction counts as followed once progress is
-    ``followed_past_m`` beyond it: a wrong branch leaves the route well before that.
+    ``followed_past_m`` beyond it (or the route is completed): a wrong branch leaves the
+    route well before that.
     """
 
     def __init__(self, route: Route, roads: RoadNetwork, on_route_m: float = 12.0, followed_past_m: float = 50.0,
@@ -259,6 +260,7 @@ class RouteProgress:
 
     def followed(self) -> list[bool]:
         """For each of the route's instructions, in order: taken the way the route goes."""
-        reached = {j.instruction: self.progress_m >= j.arc_m + self.followed_past_m
+        end = self.arc[-1] - self.end_radius_m
+        reached = {j.instruction: bool(self.progress_m >= min(j.arc_m + self.followed_past_m, end))
                    for j in self.route.junctions if j.instruction is not None}
-        return [reached.get(i, False) for i in range(len(self.route.instructions))]
+        return [bool(reached.get(i, False)) for i in range(len(self.route.instructions))]

@@ -37,6 +37,7 @@ from uavpatrol.control.instructions import Button, Instruction, button_command, 
 from uavpatrol.control.oracle import OraclePolicy
 from uavpatrol.control.phrases import parse_phrase
 from uavpatrol.control.state_machine import PatrolEvent, PatrolState
+from uavpatrol.errors import UserError
 from uavpatrol.geometry.camera import CameraPose
 from uavpatrol.models.decode import Prediction
 from uavpatrol.patrol.route import Route, RouteProgress
@@ -89,7 +90,7 @@ def parse_instruction_entries(entries) -> tuple[list[Instruction], list[TimedInp
             if entry:
                 raise ValueError(f"unexpected key(s) {', '.join(sorted(entry))} beside the phrase/button")
             during.append(TimedInput(at, value, text))
-        except ValueError as exc:
+        except (ValueError, UserError) as exc:  # a phrase that is not understood is a UserError
             raise ValueError(f"instruction entry {k}: {exc}") from exc
     return before, sorted(during, key=lambda t: t.time_s)
 

@@ -85,13 +85,14 @@ def fly(world, policy, route: Route, map_instructions, timed, controller_config:
 def patrol_to_folder(world, policy_spec: str, out: Path, route_spec: str = "auto", instructions: str | None = None,
                      seed: int | None = None, controller_config: ControllerConfig | None = None,
                      env_config: EnvConfig | None = None, video: bool = True, map_px: int = 1024,
-                     threads: int | None = None, progress: bool = True) -> dict:
+                     threads: int | None = None, progress: bool = True, route_length_m: float = 1000.0,
+                     turns: int = 3) -> dict:
     """Fly one patrol and write its folder; returns the report."""
     seed = (world.seed or 0) if seed is None else seed
     controller_config = controller_config or ControllerConfig()
     env_config = env_config or EnvConfig()
     policy = load_policy(policy_spec, world, threads)
-    route = load_route(route_spec, world, seed)
+    route = load_route(route_spec, world, seed, route_length_m, turns)
     map_instructions, timed = load_instructions(instructions, route)
     bar = None
     if progress:

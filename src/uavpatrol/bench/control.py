@@ -1,0 +1,91 @@
+"""``uavpatrol bench control``: one control step, camera frame in, command out, network included.
+
+Each timed step is what the patrol runner does every 100 ms: the policy's prediction for a
+400x225 simulator frame (flight view cut, preprocessing, ONNX Runtime, decoding), then the
+controller's decision (candidates, instructions, safety). The model is the one given, else
+the shipped model if present, else UAVPatrolNet at the paper's size with random weights
+(latency does not depend on the weights). Frames come from the simulator env over world 0
+with an X-intersection instruction active, so the instruction path is timed too.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+TARGET_P99_MS = 20.0
+
+
+def add_arguments(group) -> None:
+    group.add_argument("--control-model", default=None, help="RUN, .pt or .onnx (default: shipped, else random paper-size)")
+    group.add_argument("--control-steps", type=int, default=1000, help="timed control steps")
+    group.add_argument("--control-threads", type=int, default=2, help="ONNX Runtime intra-op threads")
+
+
+def _percentiles(times_ms: list[float]) -> tuple[float, float]:
+    return float(np.percentile(times_ms, 50)), float(np.percentile(times_ms, 99))
+
+
+def run(args):
+    import torch
+
+    from uavpatrol.bench import BenchResult
+    from uavpatrol.cli.predict import DEFAULT_MODEL
+    from uavpatrol.control.command import Telemetry
+    from uavpatrol.control.config import ControllerConfig
+    from uavpatrol.control.controller import PatrolController
+    from uavpatrol.control.instructions import Button
+    from uavpatrol.models import registry
+    from uavpatrol.models.onnx_export import export_onnx
+    from uavpatrol.models.predictor import Predictor
+    from uavpatrol.sim.env import EnvConfig, PatrolEnv
+    from uavpatrol.sim.world import load_world
+
+    env = PatrolEnv(load_world(0), EnvConfig())
+    frame, info = env.reset(seed=0)
+    frames = [frame]
+    for _ in range(49):
+        frame, *_ = env.step((6.0, 0.0, 0.05))
+        frames.append(frame)
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.control_model or DEFAULT_MODEL.is_file():
+            source = Path(args.control_model or DEFAULT_MODEL)
+            label = source.name
+        else:
+            torch.manual_seed(0)
+            source = export_onnx(registry.build("uavpatrolnet"), Path(tmp) / "uavpatrolnet.onnx")
+            label = "UAVPatrolNet paper size, random weights (ONNX)"
+        predictor = Predictor.load(source, intra_op_threads=args.control_threads)
+        controller = PatrolController(ControllerConfig())
+        controller.handle("start")
+        controller.handle(Button.LEFT)
+        steps, total, control = args.control_steps, [], []
+        for i in range(steps + 20):
+            now = 0.1 * i
+            telemetry = Telemetry(now, (info["pose"]["x_m"], info["pose"]["y_m"]), 0.01 * i)
+            tic = time.perf_counter()
+            prediction = predictor.predict_frames([frames[i % len(frames)]])[0]
+            mid = time.perf_counter()
+            controller.step(telemetry, prediction, now)
+            toc = time.perf_counter()
+            if i >= 20:  # warm-up
+                total.append((toc - tic) * 1e3)
+                control.append((toc - mid) * 1e3)
+    p50, p99 = _percentiles(total)
+    c50, c99 = _percentiles(control)
+    verdict = "meets" if p99 <= TARGET_P99_MS else "MISSES"
+    rows = [
+        (f"control step (frame in, command out), {label}", f"p50 {p50:.2f} ms, p99 {p99:.2f} ms",
+         f"p99 <= {TARGET_P99_MS:.0f} ms ({verdict}); 100 ms period at 10 Hz"),
+        ("controller alone (candidates, instructions, safety)", f"p50 {c50:.3f} ms, p99 {c99:.3f} ms", "part of it"),
+    ]
+    notes = [f"{steps} steps after 20 warm-up, {args.control_threads} ONNX Runtime thread(s), 400x225 frames "
+             f"from the simulator (world 0), a 'left' instruction active",
+             f"{math.floor(1e3 / p99)} steps/s sustainable at p99"]
+    return BenchResult("control", "Control step latency", rows, notes,
+                       {"p50_ms": round(p50, 3), "p99_ms": round(p99, 3), "controller_p50_ms": round(c50, 4),
+                        "controller_p99_ms": round(c99, 4), "model": label})

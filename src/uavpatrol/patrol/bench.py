@@ -1,0 +1,114 @@
+"""``uavpatrol patrol-bench``: every policy on the same held-out worlds, side by side.
+
+For each world seed (from 1000: never used in training) a 1 km route with 3 junction
+instructions is generated once, and every policy (the models given, plus the oracle on
+simulator truth) flies it at 60 m with GPS noise on, through the same controller. Writes
+``OUT/runs/<world>/<policy>.json`` (each patrol's report), ``OUT/table.md`` and
+``OUT/table.json``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from uavpatrol.control.config import ControllerConfig
+from uavpatrol.errors import UserError
+from uavpatrol.fileio import atomic_write_json, atomic_write_text
+from uavpatrol.patrol.session import ORACLE, fly, load_policy, load_route
+from uavpatrol.sim.env import EnvConfig
+
+PAPER_ROWS = [("paper: UAVPatrolNet (real flight)", 0.866, 0.807), ("paper: pilot, one month", 0.881, 0.833)]
+
+
+def parse_models(items: list[str] | None) -> dict[str, str]:
+    """``NAME=RUN_OR_FILE`` (or a bare path, named after its file) -> {name: spec}; the oracle last."""
+    models: dict[str, str] = {}
+    for item in items or []:
+        name, sep, spec = item.partition("=")
+        if not sep:
+            name, spec = Path(item).stem, item
+        if not name or not spec:
+            raise UserError(f"model {item!r}: give NAME=RUN_OR_FILE, e.g. uavpatrolnet=runs/uavpatrolnet")
+        if name in models:
+            raise UserError(f"model name {name!r} given twice; name each model once")
+        models[name] = spec
+    models[ORACLE] = ORACLE
+    return models
+
+
+def summarise(reports: list[dict]) -> dict:
+    """Means over a policy's patrols (failed runs count as not completed)."""
+    flown = [r for r in reports if "error" not in r]
+    perfect = [r["completed"] and r["instructions_followed"] == r["instructions_total"] for r in flown]
+    return {
+        "patrols": len(reports), "failed_runs": len(reports) - len(flown),
+        "direction_score": float(np.mean([r["direction_score"] for r in flown])) if flown else float("nan"),
+        "translation_score": float(np.mean([r["translation_score"] for r in flown])) if flown else float("nan"),
+        "completed_all_followed": float(np.sum(perfect) / max(len(reports), 1)),
+        "completed": float(np.sum([r["completed"] for r in flown]) / max(len(reports), 1)),
+        "instructions_followed": int(sum(r["instructions_followed"] for r in flown)),
+        "instructions_total": int(sum(r["instructions_total"] for r in flown)),
+        "off_road_s": float(np.mean([r["off_road_s"] for r in flown])) if flown else float("nan"),
+        "distance_m": float(np.mean([r["distance_m"] for r in flown])) if flown else float("nan"),
+        "policy_p99_ms": float(np.max([r["policy"]["latency_ms"]["p99"] for r in flown])) if flown else float("nan"),
+    }
+
+
+def table_markdown(summary: dict[str, dict], worlds: list[int]) -> str:
+    lines = [f"Closed-loop patrols on {len(worlds)} held-out worlds (seeds {worlds[0]}-{worlds[-1]}), "
+             "1 km routes with 3 instructions, 60 m, GPS noise on.", "",
+             "| policy | direction score | translation score | completed, every instruction followed | "
+             "instructions followed | off road [s] | distance [m] |", "|---|---|---|---|---|---|---|"]
+    for name, s in summary.items():
+        lines.append(f"| {name} | {s['direction_score']:.1%} | {s['translation_score']:.1%} | "
+                     f"{s['completed_all_followed']:.0%} | {s['instructions_followed']}/{s['instructions_total']} | "
+                     f"{s['off_road_s']:.1f} | {s['distance_m']:.0f} |")
+    for name, d, t in PAPER_ROWS:
+        lines.append(f"| {name} | {d:.1%} | {t:.1%} | - | - | - | - |")
+    return "\n".join(lines)
+
+
+def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path, threads: int | None = None,
+                 progress: bool = True) -> str:
+    """Fly every model on every world; returns the markdown table (also written to ``out``)."""
+    from uavpatrol.sim.world import load_world
+
+    if worlds < 1:
+        raise UserError(f"--worlds must be at least 1, got {worlds}")
+    if first_seed < 1000:
+        raise UserError(f"world seeds below 1000 are for training and tuning; use --first-seed >= 1000")
+    out = Path(out)
+    seeds = list(range(first_seed, first_seed + worlds))
+    reports: dict[str, list[dict]] = {name: [] for name in models}
+    controller_config, env_config = ControllerConfig(), EnvConfig()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(seeds) * len(models), unit="patrol", desc="patrol-bench")
+    for seed in seeds:
+        world = load_world(seed)
+        route = load_route("auto", world, seed)
+        for name, spec in models.items():
+            policy = load_policy(spec, world, threads)
+            try:
+                report = fly(world, policy, route, list(route.instructions), [], controller_config, env_config,
+                             seed).report
+            except (RuntimeError, ValueError) as exc:
+                report = {"error": f"{type(exc).__name__}: {exc}"}
+            report["model"] = {"name": name, "spec": spec}
+            reports[name].append(report)
+            atomic_write_json(out / "runs" / world.name / f"{name}.json", report)
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    summary = {name: summarise(r) for name, r in reports.items()}
+    table = table_markdown(summary, seeds)
+    atomic_write_text(out / "table.md", table + "\n")
+    atomic_write_json(out / "table.json", {"worlds": seeds, "models": models, "summary": summary,
+                                           "paper": [{"name": n, "direction_score": d, "translation_score": t}
+                                                     for n, d, t in PAPER_ROWS]})
+    return table

@@ -1,0 +1,68 @@
+"""`uavpatrol patrol` end to end on a small GeoJSON world: files, numbers, errors."""
+
+import csv
+import json
+import math
+
+import pytest
+
+from uavpatrol.cli.main import main
+from uavpatrol.video import video_info
+
+CENTRE = (8.5456, 47.3977)  # lon, lat
+DLAT = 300.0 / 111_320.0
+DLON = 300.0 / (111_320.0 * math.cos(math.radians(CENTRE[1])))
+
+
+@pytest.fixture(scope="module")
+def world_file(tmp_path_factory):
+    """A cross: four 300 m arms meeting at one X-junction."""
+    lon, lat = CENTRE
+    arms = [(lon - DLON, lat), (lon + DLON, lat), (lon, lat + DLAT), (lon, lat - DLAT)]
+    features = [{"type": "Feature", "properties": {"highway": "residential", "width": 8},
+                 "geometry": {"type": "LineString", "coordinates": [list(end), [lon, lat]]}} for end in arms]
+    path = tmp_path_factory.mktemp("world") / "cross.geojson"
+    path.write_text(json.dumps({"type": "FeatureCollection", "features": features}))
+    return path
+
+
+def test_patrol_writes_every_output(world_file, tmp_path, capsys):
+    out = tmp_path / "patrol"
+    code = main(["patrol", "--world", str(world_file), "--model", "oracle", "--route-length", "300", "--turns", "1",
+                 "--seed", "5", "--map-px", "256", "--out", str(out), "--no-progress"])
+    assert code == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["completed"] is True
+    assert (report["instructions_followed"], report["instructions_total"]) == (1, 1)
+    assert report["direction_score"] > 0.95 and report["translation_score"] > 0.95
+    for key in ("distance_m", "off_road_s", "controller", "world", "model", "env"):
+        assert key in report
+    assert report["env"] == {"altitude_m": 60.0, "hfov_deg": 70.0, "gps_noise": True, "frame_px": [400, 225]}
+    with open(out / "track.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == report["frames"]
+    assert video_info(out / "video.mp4")["frames"] == report["frames"]
+    assert (out / "route.png").stat().st_size > 10_000
+    route = json.loads((out / "route.json").read_text())
+    assert route["format"] == "uavpatrol-route/1" and len(route["instructions"]) == 1
+    printed = capsys.readouterr().out
+    assert "completed True, instructions 1/1" in printed
+    # the written route flies again, without video, to the same end
+    again = tmp_path / "again"
+    assert main(["patrol", "--world", str(world_file), "--model", "oracle", "--route", str(out / "route.json"),
+                 "--seed", "5", "--map-px", "0", "--no-video", "--out", str(again), "--no-progress"]) == 0
+    assert json.loads((again / "report.json").read_text())["frames"] == report["frames"]
+    assert sorted(p.name for p in again.iterdir()) == ["report.json", "route.json", "track.csv"]
+
+
+@pytest.mark.parametrize("extra,message", [
+    (["--model", "no/such/model.onnx"], "model no/such/model.onnx does not exist"),
+    (["--model", "oracle", "--route", "missing.json"], "route file missing.json does not exist"),
+    (["--model", "oracle", "--route-length", "5000"], "no 5000 m route with 3 junction instructions"),
+])
+def test_patrol_errors_are_one_line(world_file, tmp_path, capsys, extra, message):
+    out = tmp_path / "bad"
+    assert main(["patrol", "--world", str(world_file), "--out", str(out), "--no-progress", *extra]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not out.exists()
