@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import statistics
 import tempfile
+import os
 import time
 from pathlib import Path
 
@@ -84,4 +85,6 @@ def run(args):
              "each call: flight-view cut + preprocessing + inference + decoding.",
              "Compact = UAVPatrolNet with head_channels 16 and 256-wide fully connected layers "
              "(models/uavpatrolnet.py COMPACT_ARGS); paper size = the authors' 64 channels and 500-wide layers."]
+    notes.append("1-minute load average at the end: %.1f on %d cores (other processes share them; "
+                 "contention inflates these figures)" % (os.getloadavg()[0], os.cpu_count()))
     return BenchResult("infer", "Inference latency (batch 1, camera frame to prediction)", rows, notes, numbers)

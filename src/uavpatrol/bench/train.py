@@ -4,6 +4,7 @@ pipeline alone (augmentation + conversion of in-memory uint8 views)."""
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -95,4 +96,6 @@ def run(args):
              "(TrailNet: its own loss), Nadam."]
     if not torch.cuda.is_available():
         notes.append("No GPU visible on this machine: GPU throughput not measured here.")
+    notes.append("1-minute load average at the end: %.1f on %d cores (other processes share them; "
+                 "contention inflates these figures)" % (os.getloadavg()[0], os.cpu_count()))
     return BenchResult("train", "Training throughput", rows, notes, numbers)
