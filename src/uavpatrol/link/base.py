@@ -36,12 +36,14 @@ class LinkError(Exception):
 @dataclass(frozen=True)
 class CameraFrame:
     """One camera image: ``image_bgr`` (H, W, 3) uint8; ``index`` counts frames from 0 on
-    this link; ``capture_time_s`` = monotonic arrival time [s]; ``source_time_s`` the
-    sender's own time stamp [s] when the wire carries one (the simulator's clock), else None."""
+    this link; ``arrival_time_s`` = monotonic time [s] it arrived; ``capture_time_s`` = when
+    it was taken, on the same clock (see :meth:`DroneLink._store_frame`); ``source_time_s``
+    the sender's own time stamp [s] when the wire carries one, else None."""
 
     image_bgr: np.ndarray
     index: int
     capture_time_s: float
+    arrival_time_s: float
     source_time_s: float | None = None
 
 
@@ -66,6 +68,7 @@ class DroneLink(abc.ABC):
         self._telemetry: Telemetry | None = None
         self._last_heard_s: float | None = None
         self._events: collections.deque[tuple[str, str]] = collections.deque(maxlen=1000)
+        self._min_offset_s: float | None = None
 
     # --- lifecycle ----------------------------------------------------------------------
     @abc.abstractmethod
@@ -137,10 +140,22 @@ class DroneLink(abc.ABC):
     def _store_frame(self, image_bgr: np.ndarray, source_time_s: float | None = None,
                      proves_drone_alive: bool = True) -> CameraFrame:
         """Keep a newly arrived frame. ``proves_drone_alive``: the frame came from the drone
-        itself (so it counts as hearing from it); false for a separate camera stream."""
+        itself (so it counts as hearing from it); false for a separate camera stream.
+
+        Capture time: with a sender time stamp, the arrival minus the transport delay beyond
+        the smallest one seen so far (``arrival - source`` is the clock offset plus the delay;
+        its running minimum is the offset plus the best delay), so a frame held up 500 ms on
+        the way is 500 ms old when it arrives. Without one, the arrival time.
+        """
         now = time.monotonic()
         with self._frame_event:
-            frame = CameraFrame(image_bgr, self._frame_count, now, source_time_s)
+            capture = now
+            if source_time_s is not None:
+                offset = now - source_time_s
+                if self._min_offset_s is None or offset < self._min_offset_s:
+                    self._min_offset_s = offset
+                capture = source_time_s + self._min_offset_s
+            frame = CameraFrame(image_bgr, self._frame_count, capture, now, source_time_s)
             self._frame_count += 1
             self._frame = frame
             if proves_drone_alive:
@@ -152,6 +167,11 @@ class DroneLink(abc.ABC):
         with self._lock:
             self._telemetry = telemetry
             self._last_heard_s = telemetry.time_s
+
+    def _restart_clock(self) -> None:
+        """Forget the sender's clock offset (a reconnected sender may run another clock)."""
+        with self._lock:
+            self._min_offset_s = None
 
     def _heard(self) -> None:
         with self._lock:

@@ -137,13 +137,18 @@ class MavlinkLink(DroneLink):
         p = list(params) + [0.0] * (7 - len(params))
         self._send("command_long_send", *self._target, command, 0, *p)
 
-    def _command_acked(self, command: int, *params: float, timeout_s: float = 3.0) -> bool:
+    def _command_acked(self, command: int, *params: float, timeout_s: float = 5.0) -> bool:
+        """Send COMMAND_LONG until its COMMAND_ACK arrives (re-sent every 0.5 s: UDP loses
+        packets); True when accepted, False when refused or never answered."""
+        deadline = time.monotonic() + timeout_s
         with self._ack_event:
             self._acks.pop(command, None)
-        self._command(command, *params)
-        with self._ack_event:
-            self._ack_event.wait_for(lambda: command in self._acks, timeout_s)
-            return self._acks.get(command) == _MAV.MAV_RESULT_ACCEPTED
+        while time.monotonic() < deadline:
+            self._command(command, *params)
+            with self._ack_event:
+                if self._ack_event.wait_for(lambda: command in self._acks, min(0.5, deadline - time.monotonic())):
+                    return self._acks[command] == _MAV.MAV_RESULT_ACCEPTED
+        return False
 
     def _send_setpoint(self, sp: mp.BodySetpoint) -> None:
         ms = int(time.monotonic() * 1000) & 0xFFFFFFFF
@@ -200,9 +205,17 @@ class MavlinkLink(DroneLink):
                     raise LinkError(f"{self.name}: did not reach {altitude_m:.0f} m within {timeout_s:.0f} s")
                 time.sleep(0.05)
         self.hold()
+        name = "OFFBOARD" if self.autopilot == "px4" else "GUIDED"
         if not self.set_flight_mode("velocity"):
-            raise LinkError(f"{self.name}: the autopilot refused the velocity mode "
-                            f"({'OFFBOARD' if self.autopilot == 'px4' else 'GUIDED'})")
+            raise LinkError(f"{self.name}: the autopilot refused the velocity mode ({name})")
+        while True:  # the mode counts once the autopilot's own heartbeat reports it
+            with self._lock:
+                if self._state.get("mode") == "velocity":
+                    break
+            if time.monotonic() > deadline:
+                raise LinkError(f"{self.name}: the heartbeat never reported {name}")
+            self.hold()
+            time.sleep(0.05)
 
     # --- threads ---------------------------------------------------------------------------------------
     def _heartbeats(self) -> None:

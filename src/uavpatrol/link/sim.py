@@ -128,6 +128,7 @@ class SimLink(DroneLink):
                 continue
             with self._send_lock:
                 self._sock = sock
+            self._restart_clock()
             self._report("reconnected", f"{self.name}: connected again")
             return sock, decoder, pending
         return None, None, None

@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from dataclasses import dataclass
@@ -98,6 +99,14 @@ def load_instructions(path) -> list[Instruction]:
     return out
 
 
+def flight_header(link_name: str, controller: ControllerConfig, watchdog: WatchdogConfig,
+                  telemetry_period_s: float, home_m, instructions) -> dict:
+    """The flight-log header :mod:`uavpatrol.runtime.replay` rebuilds the pilot from."""
+    return {"link": link_name, "controller": controller.to_dict(), "watchdog": dataclasses.asdict(watchdog),
+            "telemetry_period_s": telemetry_period_s, "home_m": [float(home_m[0]), float(home_m[1])],
+            "instructions": [i.to_dict() for i in instructions]}
+
+
 @dataclass(frozen=True)
 class FlightPlan:
     """Everything :func:`fly` needs besides the link and the policy."""
@@ -135,14 +144,9 @@ def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None
         pilot = Pilot(plan.controller, plan.watchdog, link.expected_telemetry_period_s, home_m,
                       list(plan.instructions))
         if plan.log_path:
-            writer = FlightLogWriter(plan.log_path, {
-                "link": link.name, "controller": plan.controller.to_dict(),
-                "watchdog": {"stale_input_s": plan.watchdog.stale_input_s, "link_silent_s": plan.watchdog.link_silent_s,
-                             "failsafe_after_s": plan.watchdog.failsafe_after_s,
-                             "failsafe_action": plan.watchdog.failsafe_action},
-                "telemetry_period_s": link.expected_telemetry_period_s, "home_m": list(home_m),
-                "instructions": [i.to_dict() for i in plan.instructions],
-            })
+            writer = FlightLogWriter(plan.log_path, flight_header(
+                link.name, plan.controller, plan.watchdog, link.expected_telemetry_period_s, home_m,
+                plan.instructions))
             bus.add_callback(writer.write)
         loop = RuntimeLoop(link, policy, pilot, bus, plan.loop)
         if on_ready is not None:

@@ -1,7 +1,7 @@
 """The fixed-rate runtime loop: frames -> policy -> pilot (watchdog + controller) -> link.
 
 Timing: a tick runs as soon as a new camera frame arrives (at least 0.75 periods after the
-previous frame's tick, so a 30 fps camera is flown at 10 Hz), or when nothing arrived for
+X
 one period (100 ms), or at the moment the latest frame turns stale (300 ms), whichever is
 first; so the command answers a frame within milliseconds and the hold for a stale frame
 is sent as soon as it is due. Each tick:
@@ -107,7 +107,7 @@ class RuntimeLoop:
             frame_now = self.link.latest_frame()
             if frame_now is not None and self._frame is not None:
                 deadline = min(deadline, max(last_tick, frame_now.capture_time_s + self.stale_s + 1e-3))
-            earliest = min(last_frame_tick + 0.75 * self.period_s, deadline)
+            earliest = min(last_frame_tick + 0.5 * self.period_s, deadline)
             pause = earliest - time.monotonic()
             if pause > 0 and self._end.wait(pause):
                 break
@@ -169,7 +169,7 @@ class RuntimeLoop:
                                             command.up_mps)
         sent = time.monotonic()
         if frame is not None:
-            self.latencies_s.append(sent - frame.capture_time_s)
+            self.latencies_s.append(sent - frame.arrival_time_s)
         self.bus.publish(command)
         self._ticks += 1
         if now - self._last_status_s >= 1.0:
