@@ -34,9 +34,9 @@ class LandRaster:
     road_distance_m: np.ndarray
     """(H, W) float32 distance [m] from each cell centre to the nearest road edge (sidewalks included)."""
     field_mask: np.ndarray
-    """(H, W) uint8: 255 where fields may lie."""
+    """(H, W) uint8 score, > 127 where fields may lie; smooth, so bilinear resampling gives smooth edges."""
     meadow_mask: np.ndarray
-    """(H, W) uint8: 255 where the grass is the paler meadow kind."""
+    """(H, W) uint8 score, > 127 where the grass is the paler meadow kind; smooth like ``field_mask``."""
     urban: np.ndarray
     """(H, W) float32 in about [-1, 1]: > 0.1 is built-up land."""
     rural: np.ndarray
@@ -152,8 +152,9 @@ def _land_raster(network: RoadNetwork, extent, rng: np.random.Generator, cell_m:
     distance = cv2.distanceTransform(roads, cv2.DIST_L2, 5).astype(np.float32) * cell_m
     urban = _smooth_noise(rng, (h, w), 300.0 / cell_m)
     rural = _smooth_noise(rng, (h, w), 200.0 / cell_m)
-    fields = ((urban < 0.05) & (rural > -0.25) & (distance > 5.0)).astype(np.uint8) * 255
-    meadow = (_smooth_noise(rng, (h, w), 60.0 / cell_m) > 0.2).astype(np.uint8) * 255
+    field_score = np.minimum(np.minimum((0.05 - urban) * 8.0, (rural + 0.25) * 8.0), (distance - 5.0) / 2.0)
+    meadow_score = (_smooth_noise(rng, (h, w), 60.0 / cell_m) - 0.2) * 4.0
+    fields, meadow = (np.clip(128.0 + 127.0 * score, 0, 255).astype(np.uint8) for score in (field_score, meadow_score))
     return LandRaster(xmin, ymax, cell_m, distance, fields, meadow, urban, rural)
 
 
@@ -280,7 +281,7 @@ def _place_fields(raster: LandRaster, rng: np.random.Generator, extent):
             dv = rng.uniform(40.0, 110.0)
             local = np.array([(u + 1.0, v + 1.0), (u + du - 1.0, v + 1.0), (u + du - 1.0, v + dv - 1.0), (u + 1.0, v + dv - 1.0)])
             poly = centre + local @ np.array([[c, s], [-s, c]])
-            inside = raster.sample(raster.field_mask, poly.mean(0, keepdims=True))[0] > 0
+            inside = raster.sample(raster.field_mask, poly.mean(0, keepdims=True))[0] > 127
             if inside:
                 parcels.append(poly)
                 crops.append(int(rng.integers(len(CROPS))))
@@ -301,7 +302,7 @@ def _place_trees(network: RoadNetwork, raster: LandRaster, rng: np.random.Genera
     cand += rng.uniform(-2.2, 2.2, cand.shape)
     urban = raster.sample(raster.urban, cand)
     rural = raster.sample(raster.rural, cand)
-    in_field = raster.sample(raster.field_mask, cand) > 0
+    in_field = raster.sample(raster.field_mask, cand) > 127
     p = np.where(urban > 0.1, 0.03, np.where(in_field, 0.0, np.where(rural < -0.55, 0.75, 0.02 + 0.5 * (rural < -0.35))))
     chosen = cand[rng.random(len(cand)) < p]
     radius = rng.uniform(1.5, 3.8, len(chosen))

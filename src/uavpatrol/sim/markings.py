@@ -17,6 +17,8 @@ from uavpatrol.sim.roads import Road, RoadNetwork
 DASH_M, GAP_M = 3.0, 6.0  # [m] lane-divider dashes
 LINE_M = 0.15  # [m] width of a painted line
 WHITE = (236, 238, 240)  # BGR
+JOINT_M, JOINT_SPACING_M = 0.03, 5.0  # [m] concrete slab joints: width, spacing along the road
+JOINT_BGR = (118, 121, 123)
 
 
 @dataclass(frozen=True)
@@ -26,6 +28,7 @@ class Marking:
     points_m: np.ndarray
     width_m: float
     filled: bool = False
+    colour: tuple[int, int, int] = WHITE
 
 
 def offset_polyline(points: np.ndarray, offset_m: float) -> np.ndarray:
@@ -54,8 +57,28 @@ def junction_trim_m(network: RoadNetwork, node: int) -> float:
     return widest / 2 + 2.0
 
 
+def concrete_joints(road: Road) -> list[Marking]:
+    """Slab joints of a concrete road: across it every 5 m, and along its centre if 6 m or wider."""
+    if road.surface != "concrete":
+        return []
+    pts = road.points_m
+    half = road.width_m / 2
+    out = []
+    for s in np.arange(JOINT_SPACING_M, road.length_m - 1.0, JOINT_SPACING_M):
+        centre = sub_polyline(pts, s, s + 0.01)
+        d = centre[-1] - centre[0]
+        n = np.array([-d[1], d[0]]) / max(float(np.linalg.norm(d)), 1e-12)
+        out.append(Marking(np.array([centre[0] - half * n, centre[0] + half * n]), JOINT_M, colour=JOINT_BGR))
+    if road.width_m >= 6.0:
+        out.append(Marking(pts.copy(), JOINT_M, colour=JOINT_BGR))
+    return out
+
+
 def road_markings(network: RoadNetwork, road: Road) -> list[Marking]:
-    """Markings of one road (empty for roads without lanes or not asphalt)."""
+    """Paint and joints of one road: lane lines, edge lines and zebras on asphalt roads
+    with lanes (5 m or wider), slab joints on concrete."""
+    if road.surface == "concrete":
+        return concrete_joints(road)
     if road.surface != "asphalt" or road.lanes < 1 or road.width_m < 5.0:
         return []
     length = road.length_m

@@ -57,7 +57,10 @@ def _periodic_noise(rng: np.random.Generator, size: int, wavelength_px: float) -
 
 
 def _pattern(name: str, size: int) -> np.ndarray:
-    """Additive brightness pattern (float32, size x size) of man-made materials: joints, slabs."""
+    """Additive brightness pattern (float32, size x size) of man-made materials: joints, slabs.
+
+    (Concrete roads get their slab joints along the road, from :mod:`uavpatrol.sim.markings`.)
+    """
     out = np.zeros((size, size), np.float32)
     yy, xx = np.mgrid[0:size, 0:size]
     if name == "paving":  # 0.64 x 0.32 m stones, running bond, 1 px joints
@@ -66,8 +69,6 @@ def _pattern(name: str, size: int) -> np.ndarray:
         out[(yy % 8 == 0) | (shifted == 0)] = -38.0
     elif name == "sidewalk":  # 0.64 m square slabs
         out[(yy % 16 == 0) | (xx % 16 == 0)] = -30.0
-    elif name == "concrete":  # 5.12 m slabs, 2 px joints
-        out[(yy % 128 < 2) | (xx % 128 < 2)] = -45.0
     elif name == "roof_flat":  # membrane seams every 1.28 m
         out[xx % 32 == 0] = -20.0
     return out

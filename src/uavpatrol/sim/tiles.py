@@ -27,7 +27,7 @@ from uavpatrol.sim.surfaces import BASE_GSD_M, MATERIALS, TILE_PX, texture_windo
 
 SHIFT = 3  # fixed-point bits of cv2 drawing coordinates
 KERB_M = 0.25  # [m] kerb stone width
-DETAIL_MAX_LEVEL = 2  # small details (cracks, tufts, stones) are drawn up to 16 cm/px
+DETAIL_MAX_LEVEL = 1  # small details (cracks, tufts, stones) are drawn up to 8 cm/px
 SURFACE_ORDER = ("dirt", "gravel", "paving", "concrete", "asphalt")  # later surfaces win at junctions
 SHADOW_LUT = np.clip(np.arange(256) * 0.52, 0, 255).astype(np.uint8)
 LIT_LUT = np.clip(np.arange(256) * 1.35 + 12, 0, 255).astype(np.uint8)
@@ -129,7 +129,7 @@ class TileDrawer:
                                 borderMode=cv2.BORDER_REPLICATE)
         return cv2.compare(warped, 127, cv2.CMP_GT)
 
-    def _scatter(self, f: TileFrame, code: int, per_m2: float, cell_m: float = 16.0, reach_m: float = 2.0,
+    def _scatter(self, f: TileFrame, code: int, per_m2: float, cell_m: float = 32.0, reach_m: float = 2.0,
                  columns: int = 4):
         """World-anchored random points near the tile: (x, y) (N, 2) [m] and uniforms (N, columns)."""
         x0, y0, x1, y1 = f.bounds_m
@@ -219,20 +219,21 @@ class TileDrawer:
         ids = self.marking_index.query(*f.bounds_m)
         if len(ids) == 0:
             return
-        base = np.array(MATERIALS["asphalt"][0], float)
-        lines, polys = {}, []
+        lines, polys = {}, {}
         for k in ids:
             m = self.markings[k]
             if m.filled:
-                polys.append(f.fixed(m.points_m))
+                polys.setdefault(m.colour, []).append(f.fixed(m.points_m))
             else:
-                lines.setdefault(m.width_m, []).append(f.fixed(m.points_m))
-        for width, group in lines.items():
+                lines.setdefault((m.width_m, m.colour), []).append(f.fixed(m.points_m))
+        for (width, colour), group in lines.items():
+            # lines thinner than a pixel are drawn one pixel wide at their average brightness
             cover = min(1.0, width / f.gsd_m)
-            colour = tuple(float(v) for v in base + (np.array(paint.WHITE) - base) * cover)
-            cv2.polylines(tile, group, False, colour, f.thickness(width), cv2.LINE_AA, SHIFT)
-        if polys:
-            cv2.fillPoly(tile, polys, paint.WHITE, cv2.LINE_AA, SHIFT)
+            base = np.array(MATERIALS["asphalt" if colour == paint.WHITE else "concrete"][0], float)
+            shade = tuple(float(v) for v in base + (np.array(colour) - base) * cover)
+            cv2.polylines(tile, group, False, shade, f.thickness(width), cv2.LINE_AA, SHIFT)
+        for colour, group in polys.items():
+            cv2.fillPoly(tile, group, colour, cv2.LINE_AA, SHIFT)
 
     def _cars(self, tile: np.ndarray, f: TileFrame) -> None:
         c = self.cover
@@ -360,9 +361,10 @@ def _grass_details(drawer: TileDrawer, tex: np.ndarray, f: TileFrame) -> None:
         draw_blobs(tex, f, pts[sel], np.full(int(sel.sum()), 0.08), colour)
 
 
-def _asphalt_details(drawer: TileDrawer, tex: np.ndarray, f: TileFrame) -> None:
-    """Cracks (short random walks), repaired patches and oil stains."""
-    pts, u = drawer._scatter(f, 2, 0.03, reach_m=3.0, columns=14)
+def _pavement_details(drawer: TileDrawer, tex: np.ndarray, f: TileFrame, code: int, colours) -> None:
+    """Cracks (short random walks), repaired patches and stains; ``colours``: (crack, patch, stain) BGR."""
+    crack_bgr, patch_bgr, stain_bgr = colours
+    pts, u = drawer._scatter(f, code, 0.03, reach_m=3.0, columns=14)
     crack = u[:, 0] < 0.7
     if crack.any():
         heading = u[crack, 1:2] * 2 * math.pi
@@ -370,14 +372,14 @@ def _asphalt_details(drawer: TileDrawer, tex: np.ndarray, f: TileFrame) -> None:
         steps += 0.3 * np.stack([np.cos(heading), np.sin(heading)], -1)
         walks = pts[crack][:, None, :] + np.concatenate([np.zeros((crack.sum(), 1, 2)), np.cumsum(steps, axis=1)], axis=1)
         fixed = f.fixed(walks.reshape(-1, 2)).reshape(-1, 6, 2)
-        cv2.polylines(tex, list(fixed), False, (52, 54, 56), f.thickness(0.03), cv2.LINE_AA, SHIFT)
+        cv2.polylines(tex, list(fixed), False, crack_bgr, f.thickness(0.03), cv2.LINE_AA, SHIFT)
     patch = (u[:, 0] >= 0.7) & (u[:, 0] < 0.85)
     if patch.any():
         polys = [f.fixed(rectangle(p, a * math.pi, 0.6 + 2.0 * b, 0.5 + 1.2 * c))
                  for p, (a, b, c) in zip(pts[patch], u[patch, 1:4])]
-        cv2.fillPoly(tex, polys, (64, 66, 69), cv2.LINE_AA, SHIFT)
+        cv2.fillPoly(tex, polys, patch_bgr, cv2.LINE_AA, SHIFT)
     stain = u[:, 0] >= 0.85
-    draw_blobs(tex, f, pts[stain], 0.3 + 0.5 * u[stain, 1], (60, 62, 64), 0.4 * u[stain, 2], u[stain, 3] * math.pi)
+    draw_blobs(tex, f, pts[stain], 0.3 + 0.5 * u[stain, 1], stain_bgr, 0.4 * u[stain, 2], u[stain, 3] * math.pi)
 
 
 def _stone_details(drawer: TileDrawer, tex: np.ndarray, f: TileFrame, code: int, per_m2: float) -> None:
@@ -392,9 +394,9 @@ def _stone_details(drawer: TileDrawer, tex: np.ndarray, f: TileFrame, code: int,
 _DETAILS = {
     "grass": _grass_details,
     "meadow": _grass_details,
-    "asphalt": _asphalt_details,
-    "asphalt_old": _asphalt_details,
-    "concrete": _asphalt_details,
+    "asphalt": lambda d, t, f: _pavement_details(d, t, f, 2, ((52, 54, 56), (64, 66, 69), (60, 62, 64))),
+    "asphalt_old": lambda d, t, f: _pavement_details(d, t, f, 5, ((60, 62, 64), (78, 80, 83), (70, 72, 74))),
+    "concrete": lambda d, t, f: _pavement_details(d, t, f, 6, ((120, 123, 125), (152, 156, 158), (140, 143, 146))),
     "gravel": lambda d, t, f: _stone_details(d, t, f, 3, 0.25),
     "dirt": lambda d, t, f: _stone_details(d, t, f, 4, 0.08),
 }
