@@ -114,7 +114,8 @@ def test_same_seed_gives_identical_views_whatever_was_rendered_before():
 
 def test_meta_and_georeference(world):
     meta = world.to_meta()
-    assert meta["seed"] == 0 and meta["source"] == "procedural" and meta["roads"] == len(world.roads.roads)
+    assert meta["seed"] == 0 and meta["spec"] == "0" and meta["source"] == "procedural"
+    assert meta["roads"] == len(world.roads.roads) and meta["junctions"] == len(world.roads.junctions())
     assert meta["ground_cover"]["buildings"] > 100 and meta["ground_cover"]["trees"] > 1000
     assert meta["ground_cover"]["cars"] > 50 and meta["ground_cover"]["fields"] > 20
     lat, lon = world.lat_lon_from_xy(100.0, -50.0)

@@ -22,7 +22,7 @@ from uavpatrol.sim.surfaces import BASE_GSD_M, MAX_LEVEL, TILE_PX
 
 MOSAIC_GRID_PX = 512  # mosaics start and end on multiples of this many level pixels
 MAX_MOSAIC_PX = 4096  # a view needing a larger mosaic is drawn from a coarser level
-DEFAULT_CACHE_BYTES = 768 * 2**20
+DEFAULT_CACHE_BYTES = 512 * 2**20
 
 
 class TileSource(Protocol):

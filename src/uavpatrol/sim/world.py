@@ -44,6 +44,8 @@ class World:
     """'procedural', or the kind of road file it was imported from."""
     details: dict = field(default_factory=dict)
     """Extra json-able facts for :meth:`to_meta` (ground-cover counts, orthophoto...)."""
+    spec: str = ""
+    """What :func:`load_world` was given: the seed or the road file path."""
 
     def render_view(self, image_from_ground: np.ndarray, width_px: int, height_px: int) -> np.ndarray:
         """The ground seen through a camera: (height_px, width_px, 3) uint8 BGR.
@@ -72,6 +74,7 @@ class World:
         """Json-able description: where the world came from, its size and what it contains."""
         xmin, ymin, xmax, ymax = self.roads.bounds_m
         return {
+            "spec": self.spec,
             "name": self.name,
             "seed": self.seed,
             "source": self.source,
@@ -95,7 +98,7 @@ def procedural_world(seed: int) -> World:
     cover = build_ground_cover(network, seed)
     ground = TiledGround(TileDrawer(network, cover, seed))
     return World(f"procedural-{seed}", seed, network, ground, DEFAULT_ORIGIN_LAT_LON,
-                 details={"ground_cover": cover.counts()})
+                 details={"ground_cover": cover.counts()}, spec=str(seed))
 
 
 def _read_roads(path: Path):
@@ -130,7 +133,8 @@ def imported_world(path, orthophoto: str | None = None, gsd_m: float | None = No
         cover = build_ground_cover(network, cover_seed)
         ground = TiledGround(TileDrawer(network, cover, cover_seed))
         details["ground_cover"] = cover.counts()
-    return World(path.stem.removesuffix(".osm"), None, network, ground, origin, source=kind, details=details)
+    return World(path.stem.removesuffix(".osm"), None, network, ground, origin, source=kind, details=details,
+                 spec=str(path))
 
 
 def load_world(spec: str | int, orthophoto: str | None = None, gsd_m: float | None = None) -> World:
