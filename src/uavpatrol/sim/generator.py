@@ -309,7 +309,8 @@ def _spur(b: _Builder, rng: np.random.Generator, half: float) -> None:
         return
     heading = leaving_heading(pts) + rng.choice([-1, 1]) * rng.uniform(math.radians(60), math.radians(120))
     length = rng.uniform(40.0, 110.0)
-    if len(pts) == 2 and rng.random() < 0.6:
+    from_node = not (len(pts) == 2 and rng.random() < 0.6)
+    if not from_node:
         start_xy = pts[0] + rng.uniform(0.3, 0.7) * (pts[1] - pts[0])
         end_xy = start_xy + length * np.array([math.cos(heading), math.sin(heading)])
     else:
@@ -325,7 +326,7 @@ def _spur(b: _Builder, rng: np.random.Generator, half: float) -> None:
         return
     spur = curved_polyline(start_xy, end_xy, rng.uniform(-6.0, 6.0), 0.0)
     spur_kind = str(rng.choice(["footpath", "service", "track", "residential"]))
-    if start_xy is b.nodes[s]:
+    if from_node:
         end = b.add_node(end_xy)
         if b.acceptable(s, end, spur):
             b.add(s, end, spur, spur_kind)
