@@ -23,7 +23,7 @@ TARGET_P99_MS = 20.0
 def add_arguments(group) -> None:
     group.add_argument("--control-model", default=None, help="RUN, .pt or .onnx (default: shipped, else random paper-size)")
     group.add_argument("--control-steps", type=int, default=1000, help="timed control steps")
-    group.add_argument("--control-threads", type=int, default=2, help="ONNX Runtime intra-op threads")
+    group.add_argument("--control-threads", type=int, default=1, help="ONNX Runtime intra-op threads (default 1)")
 
 
 def _percentiles(times_ms: list[float]) -> tuple[float, float]:

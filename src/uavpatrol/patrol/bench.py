@@ -78,7 +78,7 @@ def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path
     if worlds < 1:
         raise UserError(f"--worlds must be at least 1, got {worlds}")
     if first_seed < 1000:
-        raise UserError(f"world seeds below 1000 are for training and tuning; use --first-seed >= 1000")
+        raise UserError("world seeds below 1000 are for training and tuning; use --first-seed >= 1000")
     out = Path(out)
     seeds = list(range(first_seed, first_seed + worlds))
     reports: dict[str, list[dict]] = {name: [] for name in models}

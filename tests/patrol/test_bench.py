@@ -1,0 +1,28 @@
+import pytest
+
+from uavpatrol.errors import UserError
+from uavpatrol.patrol.bench import parse_models, summarise, table_markdown
+
+
+def report(d, t, completed, followed, off=1.0):
+    return {"direction_score": d, "translation_score": t, "completed": completed, "instructions_followed": followed,
+            "instructions_total": 3, "off_road_s": off, "distance_m": 1000.0,
+            "policy": {"latency_ms": {"p50": 1.0, "p99": 2.0}}}
+
+
+def test_models_are_named_and_the_oracle_added():
+    assert parse_models(["uavpatrolnet=runs/a", "runs/dronet.onnx"]) == {
+        "uavpatrolnet": "runs/a", "dronet": "runs/dronet.onnx", "oracle": "oracle"}
+    with pytest.raises(UserError, match="given twice"):
+        parse_models(["a=x", "a=y"])
+
+
+def test_summary_and_table():
+    s = summarise([report(0.9, 0.8, True, 3), report(0.7, 0.6, True, 2), report(0.8, 0.7, False, 3),
+                   {"error": "RuntimeError: boom"}])
+    assert s["direction_score"] == pytest.approx(0.8) and s["translation_score"] == pytest.approx(0.7)
+    assert s["completed_all_followed"] == 0.25 and s["completed"] == 0.5 and s["failed_runs"] == 1
+    assert (s["instructions_followed"], s["instructions_total"]) == (8, 9)
+    table = table_markdown({"x": s}, [1000, 1001, 1002, 1003])
+    assert "| x | 80.0% | 70.0% | 25% | 8/9 | 1.0 | 1000 |" in table
+    assert "| paper: UAVPatrolNet (real flight) | 86.6% | 80.7% |" in table
