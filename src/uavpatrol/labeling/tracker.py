@@ -40,6 +40,13 @@ def _inside(centre, half_w: float, half_h: float, width: int, height: int) -> bo
     return half_w <= u <= width - 1 - half_w and half_h <= v <= height - 1 - half_h
 
 
+def _sharpness(patch: np.ndarray) -> float:
+    """Detail of a patch relative to its contrast: Laplacian variance over intensity variance
+    (motion blur lowers it; exposure changes do not)."""
+    patch = patch.astype(np.float32)
+    return float(cv2.Laplacian(patch, cv2.CV_32F).var() / max(float(patch.var()), 1e-6))
+
+
 def _parabola_offset(left: float, mid: float, right: float) -> float:
     """Sub-pixel offset in ``[-0.5, 0.5]`` of a peak from three samples around it."""
     denom = left - 2.0 * mid + right
@@ -50,7 +57,11 @@ def _parabola_offset(left: float, mid: float, right: float) -> float:
 
 @dataclass(frozen=True)
 class PatchTrackerConfig:
-    """``search_radius_px``: largest miss of the prediction searched [px, full resolution];
+    """``search_radius_px``: largest miss of the prediction searched [px, full resolution]
+    without a camera-motion homography, ``predicted_radius_px`` with one (the navigator
+    walks about 1 px per frame, so a good prediction misses by well under a pixel);
+    ``max_uncertain_jump_px``: a match below ``keep_score`` farther than this from the
+    prediction is not believed (blur can make a false peak), the prediction is kept;
     ``min_score``: lowest correlation (in ``(-1, 1)``) accepted as the navigator (motion
     blur can take a sharp patch's correlation down to 0.3; the small search window around
     the prediction keeps such matches safe); ``refresh_score``: below this correlation the
@@ -58,6 +69,8 @@ class PatchTrackerConfig:
     ``keep_score`` (a blurred or washed-out frame must not become the key)."""
 
     search_radius_px: float = 12.0
+    predicted_radius_px: float = 6.0
+    max_uncertain_jump_px: float = 2.0
     min_score: float = 0.25
     keep_score: float = 0.75
     refresh_score: float = 0.9
@@ -95,6 +108,7 @@ class PatchTracker:
         self._size = (max(3, int(round(w))) | 1, max(3, int(round(h))) | 1)
         self._centre = box_centre(box)
         self._template = cv2.getRectSubPix(gray, self._size, self._centre)
+        self._sharpness = _sharpness(self._template)
         self._velocity = np.zeros(2)
         return self._centre
 
@@ -108,7 +122,8 @@ class PatchTracker:
         else:
             predicted = previous
         tw, th = self._size
-        radius = int(np.ceil(self.config.search_radius_px))
+        radius = int(np.ceil(self.config.search_radius_px if previous_from_current is None
+                             else self.config.predicted_radius_px))
         if not _inside(predicted, tw / 2 + 1, th / 2 + 1, width, height):
             return TrackResult(None, 0.0, "navigator left the frame")
         window_size = (tw + 2 * radius, th + 2 * radius)
@@ -121,6 +136,9 @@ class PatchTracker:
                                f"navigator lost (correlation {score:.2f} < {self.config.min_score})")
         tx, ty, score = self._refine(window, response, px, py, score)
         centre = (origin[0] + tx - radius, origin[1] + ty - radius)
+        jump = float(np.hypot(centre[0] - predicted[0], centre[1] - predicted[1]))
+        if score < self.config.keep_score and jump > self.config.max_uncertain_jump_px:
+            centre = (float(predicted[0]), float(predicted[1]))
         if not _inside(centre, tw / 2, th / 2, width, height):
             return TrackResult(None, float(score), "navigator left the frame")
         if previous_from_current is not None:
@@ -129,8 +147,12 @@ class PatchTracker:
             moved = np.asarray(centre) - np.asarray(self._centre)
         self._velocity = moved
         self._centre = (float(centre[0]), float(centre[1]))
-        if self.config.keep_score <= score < self.config.refresh_score:
-            self._template = cv2.getRectSubPix(gray, self._size, self._centre)
+        if score < self.config.refresh_score:
+            patch = cv2.getRectSubPix(gray, self._size, self._centre)
+            sharpness = _sharpness(patch)
+            if score >= self.config.keep_score or (sharpness >= self._sharpness
+                                                    and jump <= self.config.max_uncertain_jump_px / 2):
+                self._template, self._sharpness = patch, sharpness
         return TrackResult(self._centre, float(score))
 
     def reacquire(self, gray: np.ndarray) -> TrackResult:
