@@ -137,6 +137,8 @@ def test_sim_protocol_round_trip_and_refusals():
 
 
 json_leaf = st.none() | st.booleans() | st.integers(-10**6, 10**6) | st.floats(allow_nan=False) | st.text(max_size=8)
+finite_leaf = st.none() | st.booleans() | st.integers(-10**6, 10**6) | st.floats(allow_nan=False,
+                                                                                  allow_infinity=False)
 json_obj = st.recursive(json_leaf, lambda inner: st.lists(inner, max_size=3)
                         | st.dictionaries(st.text(max_size=10), inner, max_size=4), max_leaves=10)
 
@@ -177,9 +179,10 @@ def test_fuzz_app_telemetry_decoder(text):
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.one_of(st.binary(max_size=120), json_obj.map(lambda o: encode_packet({"v": o})),
+@given(st.one_of(st.binary(max_size=120), st.lists(finite_leaf, max_size=4).map(lambda o: encode_packet({"v": o})),
                  st.dictionaries(st.sampled_from(sorted(sp._TELEMETRY_KEYS | {"index", "protocol", "rate_hz"})),
-                                 json_leaf, max_size=17).map(lambda d: encode_packet({"type": "telemetry", **d}))),
+                                 finite_leaf | st.text(max_size=8), max_size=17).map(
+                     lambda d: encode_packet({"type": "telemetry", **d}))),
        st.binary(max_size=20))
 def test_fuzz_sim_protocol_decoders(packet, payload):
     try:

@@ -1,0 +1,76 @@
+import json
+import math
+
+import pytest
+
+from uavpatrol.control.config import ControllerConfig
+from uavpatrol.errors import UserError
+from uavpatrol.runtime.flight import flight_header
+from uavpatrol.runtime.flightlog import FlightLogWriter, read_flight_log
+from uavpatrol.runtime.messages import FrameInfo, Operator, PredictionInfo, Telemetry
+from uavpatrol.runtime.pilot import Pilot
+from uavpatrol.runtime.replay import replay_log, replay_messages
+from uavpatrol.runtime.watchdog import WatchdogConfig
+
+
+def synthetic_flight(pilot: Pilot, ticks: int = 80):
+    """What the loop would publish: per tick operator, frame, prediction, telemetry, command.
+    Frames stop at ticks 50-59 (stale: hold); the operator stops at 20 and resumes at 30."""
+    messages = []
+    for i in range(ticks):
+        now = 0.1 * i
+        operator = [Operator(action="stop", time_s=now)] if i == 20 else (
+            [Operator(action="resume", time_s=now)] if i == 30 else [])
+        messages += operator
+        frame = None
+        if not 50 <= i < 60:
+            frame = FrameInfo(time_s=now, index=i, capture_time_s=max(0.0, now - 0.02), width_px=400, height_px=225, age_s=0.02)
+            prediction = PredictionInfo(time_s=now, frame_index=i, weights=(1.0,), means=(0.3 * math.sin(i / 7),),
+                                        sigma=0.05, translation=0.1, latency_ms=1.0)
+            messages += [frame, prediction]
+        latest_frame = next(m for m in reversed(messages) if isinstance(m, FrameInfo))
+        latest_prediction = next(m for m in reversed(messages) if isinstance(m, PredictionInfo))
+        telemetry = Telemetry(time_s=now, x_m=4.0 * now, y_m=0.0, altitude_m=60.0, yaw_rad=0.0, forward_mps=4.0,
+                              right_mps=0.0, battery_percent=90.0, link_age_s=0.05)
+        messages.append(telemetry)
+        result = pilot.tick(now, telemetry, latest_frame.capture_time_s, latest_frame.index, latest_prediction,
+                            operator)
+        messages.append(result.command)
+    return messages
+
+
+def header():
+    return flight_header("test", ControllerConfig(), WatchdogConfig(), 0.1, (0.0, 0.0), ())
+
+
+def test_replay_gives_the_same_commands_and_sees_a_changed_controller(tmp_path):
+    messages = synthetic_flight(Pilot(ControllerConfig(), WatchdogConfig(), 0.1))
+    sources = [m.source for m in messages if m.kind == "command"]
+    assert sources[1:20] == ["policy"] * 19 and set(sources[20:30]) == {"stop"}
+    assert set(sources[53:60]) == {"hold"} and sources[-1] == "policy"
+    path = tmp_path / "flight.jsonl"
+    writer = FlightLogWriter(path, header())
+    for m in messages:
+        writer.write(m)
+    writer.close()
+    result = replay_log(path)
+    assert result.commands == 80 and result.identical
+    slower = replay_messages(header(), messages, ControllerConfig(cruise_speed_mps=5.0))
+    assert len(slower.diffs) > 30 and slower.diffs[0].replayed.forward_mps < slower.diffs[0].logged.forward_mps
+
+
+def test_flight_log_reader_skips_a_torn_last_line_and_names_bad_ones(tmp_path):
+    path = tmp_path / "flight.jsonl"
+    writer = FlightLogWriter(path, header())
+    writer.write(Operator(action="stop"))
+    writer.close()
+    with path.open("a") as f:
+        f.write('{"kind": "comm')
+    head, messages = read_flight_log(path)
+    assert head["link"] == "test" and [m.kind for m in messages] == ["operator"]
+    path.write_text(json.dumps({"log": "uavpatrol-flight", "version": 1}) + "\n" + '{"kind": "nope"}\n{}\n')
+    with pytest.raises(UserError, match=":2: unknown message kind"):
+        read_flight_log(path)
+    path.write_text('{"log": "something else"}\n')
+    with pytest.raises(UserError, match="not a version-1"):
+        read_flight_log(path)
