@@ -79,7 +79,7 @@ class RuntimeLoop:
         bus.add_stop_handler(self._operator_stop_now)
 
     def now_s(self) -> float:
-        """Flight clock [s]: monotonic seconds since the loop was built."""
+        """Flight clock [s]: monotonic seconds since :meth:`run` started."""
         return time.monotonic() - self._t0
 
     def _rel(self, monotonic_s: float) -> float:
@@ -97,8 +97,9 @@ class RuntimeLoop:
 
     def run(self) -> dict:
         """Fly until the duration is over, :meth:`stop` is called, or the patrol has landed;
-        returns tick statistics. Never raises for link or policy faults (they become faults)."""
-        last_tick = last_frame_tick = time.monotonic()
+        returns tick statistics. Never raises for link or policy faults (they become faults).
+        The flight clock starts now."""
+        self._t0 = last_tick = last_frame_tick = time.monotonic()
         last_index = -1
         while not self._end.is_set():
             if self.config.duration_s is not None and self.now_s() >= self.config.duration_s:
