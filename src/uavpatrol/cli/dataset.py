@@ -1,0 +1,58 @@
+"""``uavpatrol dataset build``: simulated recordings, auto-labeled into training/test folders."""
+
+from __future__ import annotations
+
+import itertools
+
+from uavpatrol.errors import UserError
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("dataset", help="build auto-labeled datasets from simulated recordings")
+    commands = parser.add_subparsers(dest="dataset_command", metavar="WHAT", required=True)
+    build = commands.add_parser(
+        "build", help="film the navigator in several worlds and auto-label the footage (resumable)",
+        description="Each world gives one recording: ROOT/NAME/observation (truth) and ROOT/NAME/labeled "
+                    "(the auto-labels, for training). Run the same command again to resume.")
+    build.add_argument("--worlds", required=True,
+                       help="world seeds, e.g. 10-33 (0-999 train/tune; >= 1000 held out for evaluation)")
+    build.add_argument("--out", required=True, help="root folder of the recordings")
+    build.add_argument("--frames", type=int, default=900, help="frames per recording (30 fps; default 900)")
+    build.add_argument("--seed", type=int, default=0, help="observation seed offset (walk, tracker, effects)")
+    build.add_argument("--altitudes", default="60", help="comma-separated altitudes [m], used in turn")
+    build.add_argument("--pitches", default="0", help="comma-separated camera pitches [deg], used in turn")
+    build.add_argument("--no-photometric", action="store_true", help="no exposure/blur/noise effects")
+    build.add_argument("--keep-video", action="store_true", help="keep the observation videos")
+    build.add_argument("--workers", type=int, default=2, help="parallel worker processes (default 2)")
+    build.add_argument("--held-out", action="store_true",
+                       help="required for world seeds >= 1000 (evaluation data only, never for training)")
+    build.add_argument("--quiet", action="store_true", help="no progress bar")
+    build.set_defaults(handler=run_build)
+
+
+def _floats(text: str, what: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",")]
+    except ValueError:
+        raise UserError(f"cannot read {what} {text!r}: give comma-separated numbers like 50,60,70") from None
+
+
+def run_build(args) -> int:
+    from uavpatrol.workflow.recordings import RecordingSpec, build_recordings, parse_seed_ranges
+
+    worlds = parse_seed_ranges(args.worlds)
+    held_out = [w for w in worlds if w >= 1000]
+    if held_out and not args.held_out:
+        raise UserError(f"world seeds {held_out[0]}.. are held out for evaluation; add --held-out to build a "
+                        "test set from them (never train on it), or use seeds 0-999")
+    if held_out and len(held_out) != len(worlds):
+        raise UserError("mixing held-out (>= 1000) and training (0-999) world seeds in one build; build them apart")
+    altitudes = itertools.cycle(_floats(args.altitudes, "altitudes"))
+    pitches = itertools.cycle(_floats(args.pitches, "pitches"))
+    specs = [RecordingSpec(str(w), args.seed + i, args.frames, next(altitudes), next(pitches),
+                           not args.no_photometric, args.keep_video) for i, w in enumerate(worlds)]
+    folders = build_recordings(specs, args.out, args.workers, progress=not args.quiet)
+    print(f"{len(folders)} labeled recordings under {args.out}:")
+    for folder in folders:
+        print(f"  {folder}")
+    return 0

@@ -1,0 +1,1 @@
+"""Multi-stage jobs that chain the library's stages: recordings -> datasets -> models -> reports."""

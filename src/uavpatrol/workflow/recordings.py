@@ -1,0 +1,163 @@
+"""Simulated recordings turned into labeled datasets: observe, auto-label, check, in parallel.
+
+One *recording* is one simulated observation flight (``uavpatrol simulate observe``) and
+its auto-labeled dataset (``uavpatrol label``), laid out as::
+
+    ROOT/NAME/observation/   video.mp4, truth.csv, meta.json
+    ROOT/NAME/labeled/       labels.csv, images/, skipped.csv, meta.json, metrics.json
+
+The labels come from the auto-labeler, never from the simulator's truth; truth is used
+only to measure the labels (``metrics.json``). Each stage's folder is written
+atomically, so a killed build restarted with the same arguments skips the finished
+recordings and redoes only the unfinished one.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+from uavpatrol.errors import UserError
+
+
+@dataclass(frozen=True)
+class RecordingSpec:
+    """What to film: world seed (or road file), observation seed, length and camera."""
+
+    world: str
+    seed: int
+    frames: int = 900
+    altitude_m: float = 60.0
+    pitch_deg: float = 0.0
+    photometric: bool = True
+    keep_video: bool = False
+    """Keep observation/video.mp4 after labeling (about 0.1 MB per frame at 1080p)."""
+
+    def __post_init__(self):
+        if self.frames < 30:
+            raise UserError(f"a recording needs at least 30 frames, got {self.frames}")
+        if not 0.0 <= self.pitch_deg <= 45.0:
+            raise UserError(f"camera pitch must lie in 0..45 deg, got {self.pitch_deg}")
+
+    @property
+    def name(self) -> str:
+        world = Path(self.world).stem if not str(self.world).isdigit() else f"w{int(self.world):04d}"
+        return f"{world}-s{self.seed:03d}-a{self.altitude_m:g}-p{self.pitch_deg:g}"
+
+
+def parse_seed_ranges(text: str) -> list[int]:
+    """``"10-13,20"`` -> ``[10, 11, 12, 13, 20]``; UserError for anything else."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        try:
+            if "-" in part:
+                lo, hi = (int(p) for p in part.split("-", 1))
+                if hi < lo:
+                    raise ValueError
+                seeds.extend(range(lo, hi + 1))
+            else:
+                seeds.append(int(part))
+        except ValueError:
+            raise UserError(f"cannot read world seeds {text!r}: write them like 10-33 or 1000,1001,1005") from None
+    return seeds
+
+
+def labeled_dir(root, spec: RecordingSpec) -> Path:
+    return Path(root) / spec.name / "labeled"
+
+
+def is_finished(root, spec: RecordingSpec) -> bool:
+    return (labeled_dir(root, spec) / "metrics.json").is_file()
+
+
+def record(spec: RecordingSpec, root) -> dict:
+    """Film and label one recording under ``root`` (skipped if already finished)."""
+    from uavpatrol.labeling.pipeline import LabelConfig, label_video
+    from uavpatrol.labeling.report import write_report
+    from uavpatrol.labeling.truth import first_box, road_widths
+    from uavpatrol.sim.observe import ObservationConfig, write_observation
+    from uavpatrol.sim.photometric import PhotometricConfig
+    from uavpatrol.sim.tracking_drone import TrackerConfig
+    from uavpatrol.sim.world import load_world
+
+    folder = Path(root) / spec.name
+    observation, labeled = folder / "observation", folder / "labeled"
+    if is_finished(root, spec):
+        return {"name": spec.name, "status": "already finished", "labeled": str(labeled)}
+    if not (observation / "truth.csv").is_file():
+        world = load_world(spec.world)
+        config = ObservationConfig(
+            frames=spec.frames, seed=spec.seed,
+            tracker=TrackerConfig(altitude_m=spec.altitude_m, pitch_from_nadir_rad=math.radians(spec.pitch_deg)),
+            photometric=replace(PhotometricConfig(), enabled=spec.photometric),
+            encoder_threads=1,
+        )
+        write_observation(world, config, observation, progress=False)
+    truth = observation / "truth.csv"
+    video = observation / "video.mp4"
+    if not video.is_file():
+        raise UserError(f"{observation} has no video.mp4 (it was removed after an earlier run); "
+                        f"delete {folder} and build again")
+    summary = label_video(video, first_box(truth), labeled, LabelConfig(), road_widths(truth))
+    metrics, _, _ = write_report(labeled, truth, None, None)
+    if not spec.keep_video:
+        video.unlink()
+    return {
+        "name": spec.name, "status": "labeled", "labeled": str(labeled), "frames": summary.frames,
+        "labelled": summary.labelled, "coverage": metrics.coverage, "within_5_deg": metrics.within_5_deg,
+    }
+
+
+def build_recordings(specs: list[RecordingSpec], root, workers: int = 2, progress: bool = True) -> list[Path]:
+    """Record every spec under ``root`` with ``workers`` processes; returns the labeled folders.
+
+    Finished recordings are skipped. A recording that fails is reported and the others go on;
+    UserError at the end if any failed (the finished ones stay).
+    """
+    from tqdm import tqdm
+
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    todo = [s for s in specs if not is_finished(root, s)]
+    failures = []
+    bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="recording", desc="recordings",
+               file=sys.stderr, disable=not progress)
+    if todo:
+        workers = max(1, min(workers, len(todo)))
+        with ProcessPoolExecutor(max_workers=workers, initializer=_quiet_worker) as pool:
+            futures = {pool.submit(record, spec, root): spec for spec in todo}
+            for future in as_completed(futures):
+                spec = futures[future]
+                try:
+                    result = future.result()
+                    bar.set_postfix_str(f"{spec.name}: {result.get('within_5_deg', 0):.0%} within 5 deg")
+                except Exception as exc:  # one failed recording must not lose the others
+                    failures.append(f"{spec.name}: {exc}")
+                bar.update()
+    bar.close()
+    if failures:
+        raise UserError(f"{len(failures)} recording(s) failed ({'; '.join(failures)}); "
+                        f"run the same command again to retry them")
+    return [labeled_dir(root, s) for s in specs]
+
+
+def _quiet_worker() -> None:
+    # Each worker process stays on one core: workers, not threads, use the machine.
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import cv2
+
+    cv2.setNumThreads(1)
+
+
+def remove_recording(root, spec: RecordingSpec) -> None:
+    shutil.rmtree(Path(root) / spec.name, ignore_errors=True)
+
+
+def spec_dict(spec: RecordingSpec) -> dict:
+    return asdict(spec)
