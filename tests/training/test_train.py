@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from uavpatrol.data.augment import AugmentConfig
 from uavpatrol.data.synthetic import write_recording
 from uavpatrol.errors import UserError
 from uavpatrol.models.predictor import Predictor
@@ -103,3 +104,19 @@ def test_ddp_with_two_gloo_processes(recordings, tmp_path):
     ckpt = read_checkpoint(tmp_path / "ddp" / "last.pt")
     train_frames = config["data_stats"]["train"]["frames"]
     assert ckpt["epoch"] == 1 and train_frames > 0
+
+
+def test_fine_tuning_starts_from_the_given_weights(recordings, tmp_path):
+    train(_config(recordings, tmp_path / "base", epochs=2))
+    base = read_checkpoint(tmp_path / "base" / "best.pt")
+    # lr 0 keeps the weights: what the fine-tuned run holds is exactly what it started from.
+    summary = train(_config(recordings, tmp_path / "tuned", epochs=1, lr=1e-30, init=str(tmp_path / "base"),
+                            augment=AugmentConfig(enabled=False)))
+    assert summary["start_epoch"] == 0
+    tuned = read_checkpoint(tmp_path / "tuned" / "last.pt")
+    for key, value in base["model_state"].items():
+        if value.is_floating_point() and "running" not in key:
+            assert torch.allclose(value, tuned["model_state"][key], atol=1e-6), key
+    with pytest.raises(UserError, match="same --model-arg"):
+        train(_config(recordings, tmp_path / "other", epochs=1, init=str(tmp_path / "base"),
+                      model_args={**TINY, "translation_hidden": 16}))

@@ -51,6 +51,8 @@ def register(subparsers) -> None:
     p.add_argument("--direction-weight", type=float, default=1.0)
     p.add_argument("--translation-weight", type=float, default=1.0)
     p.add_argument("--no-augment", action="store_true", help="train on the views as they are")
+    p.add_argument("--init", metavar="RUN_OR_PT",
+                   help="start from these weights (fine-tuning); without --model-arg the checkpoint's are used")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=run)
 
@@ -64,8 +66,13 @@ def run(args: argparse.Namespace) -> int:
         loss = LossConfig(direction_weight=args.direction_weight, translation_weight=args.translation_weight)
     except ValueError as exc:
         raise UserError(str(exc)) from exc
+    model_args = dict(args.model_arg)
+    if args.init and not model_args:
+        from uavpatrol.training.checkpoint import read_checkpoint, resolve_checkpoint_path
+
+        model_args = read_checkpoint(resolve_checkpoint_path(args.init))["model_args"]
     config = TrainConfig(
-        data=tuple(args.data), out=args.out, model=args.model, model_args=dict(args.model_arg),
+        data=tuple(args.data), out=args.out, model=args.model, model_args=model_args, init=args.init,
         val_data=tuple(args.val_data), val_fraction=args.val_fraction, epochs=args.epochs,
         batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device, threads=args.threads,
         progress=not args.no_progress, loss=loss, augment=AugmentConfig(enabled=not args.no_augment),

@@ -26,7 +26,9 @@ from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_write_json
 from uavpatrol.models import registry
 from uavpatrol.training import distributed
-from uavpatrol.training.checkpoint import BEST, LAST, model_from_checkpoint, read_checkpoint, save_checkpoint
+from uavpatrol.training.checkpoint import (
+    BEST, LAST, model_from_checkpoint, read_checkpoint, resolve_checkpoint_path, save_checkpoint,
+)
 from uavpatrol.training.engine import EpochTotals, evaluate, train_one_epoch
 from uavpatrol.training.logs import EpochLog
 from uavpatrol.training.losses import LossConfig, build_loss
@@ -54,6 +56,9 @@ class TrainConfig:
     progress: bool = True
     loss: LossConfig = LossConfig()
     augment: AugmentConfig = AugmentConfig()
+    init: str | None = None
+    """Weights to start from (fine-tuning): a RUN folder or .pt of the same model and build arguments.
+    Ignored when the run resumes from its own last.pt."""
 
     def __post_init__(self):
         if not self.data:
@@ -94,6 +99,16 @@ def _check_resume(ckpt: dict, config: TrainConfig, path: Path) -> None:
                         "command to resume it, or choose a new --out folder")
 
 
+def _load_initial_weights(model, args: dict, config: TrainConfig) -> None:
+    path = resolve_checkpoint_path(config.init)
+    ckpt = read_checkpoint(path)
+    model_from_checkpoint(ckpt, path, expected_model=config.model)
+    if json.dumps(ckpt["model_args"], sort_keys=True) != json.dumps(args, sort_keys=True):
+        raise UserError(f"{path} was built with {ckpt['model_args']}, this run with {args}; "
+                        "fine-tune with the same --model-arg values (or none, to take the checkpoint's)")
+    model.load_state_dict(ckpt["model_state"])
+
+
 def train(config: TrainConfig) -> dict:
     """Train (or resume) the run described by ``config``; returns a summary dict."""
     ctx = distributed.setup(config.device)
@@ -127,6 +142,8 @@ def _train(config: TrainConfig, ctx: distributed.DistContext) -> dict:
     optimizer = torch.optim.NAdam(model.parameters(), lr=config.lr)
     start_epoch, best_loss, best_epoch = 0, math.inf, 0
     last_path = run_dir / LAST
+    if config.init and not last_path.exists():
+        _load_initial_weights(model, args, config)
     if last_path.exists():
         ckpt = read_checkpoint(last_path)
         model_from_checkpoint(ckpt, last_path, expected_model=config.model)
