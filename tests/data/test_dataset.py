@@ -74,3 +74,10 @@ def test_folder_without_labels_and_repeated_folders_are_refused(tmp_path):
     folder = write_recording(tmp_path / "rec", frames=2, seed=0)
     with pytest.raises(UserError, match="given twice"):
         load_recordings([folder, folder])
+
+
+def test_frame_step_keeps_every_nth_row(tmp_path):
+    folder = write_recording(tmp_path / "rec", frames=10, seed=0)
+    full, every_third = load_recording(folder), load_recording(folder, frame_step=3)
+    assert every_third.frames.tolist() == full.frames[::3].tolist()
+    assert np.array_equal(every_third.views, full.views[::3])

@@ -51,6 +51,9 @@ def register(subparsers) -> None:
     p.add_argument("--direction-weight", type=float, default=1.0)
     p.add_argument("--translation-weight", type=float, default=1.0)
     p.add_argument("--no-augment", action="store_true", help="train on the views as they are")
+    p.add_argument("--frame-step", type=int, default=1,
+                   help="train on every N-th labeled frame of each recording (consecutive frames are "
+                        "near-duplicates; default 1)")
     p.add_argument("--init", metavar="RUN_OR_PT",
                    help="start from these weights (fine-tuning); without --model-arg the checkpoint's are used")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -73,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
         model_args = read_checkpoint(resolve_checkpoint_path(args.init))["model_args"]
     config = TrainConfig(
         data=tuple(args.data), out=args.out, model=args.model, model_args=model_args, init=args.init,
+        frame_step=args.frame_step,
         val_data=tuple(args.val_data), val_fraction=args.val_fraction, epochs=args.epochs,
         batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device, threads=args.threads,
         progress=not args.no_progress, loss=loss, augment=AugmentConfig(enabled=not args.no_augment),

@@ -76,8 +76,11 @@ def read_image(path: Path, fix: str = f"restore it or drop its row from {LABELS_
     return image
 
 
-def load_recording(folder) -> Recording:
-    """Read one labeled folder; UserError naming the file for any problem in it."""
+def load_recording(folder, frame_step: int = 1) -> Recording:
+    """Read one labeled folder, every ``frame_step``-th row (consecutive frames of a
+    recording are near-duplicates); UserError naming the file for any problem in it."""
+    if frame_step < 1:
+        raise UserError(f"frame step must be at least 1, got {frame_step}")
     folder = Path(folder)
     labels = folder / LABELS_FILE
     if not labels.is_file():
@@ -88,7 +91,7 @@ def load_recording(folder) -> Recording:
         if missing:
             raise UserError(f"{labels} lacks column(s) {', '.join(missing)}; expected at least "
                             f"{', '.join(REQUIRED_COLUMNS)}")
-        rows = list(reader)
+        rows = list(reader)[::frame_step]
     if not rows:
         raise UserError(f"{labels} has no rows; label some frames first")
     frames, views, direction, translation, width = [], [], [], [], []
@@ -108,7 +111,7 @@ def load_recording(folder) -> Recording:
     )
 
 
-def load_recordings(folders) -> list[Recording]:
+def load_recordings(folders, frame_step: int = 1) -> list[Recording]:
     """Read several folders; UserError for a repeated folder or none at all."""
     folders = [Path(f) for f in folders]
     if not folders:
@@ -119,7 +122,7 @@ def load_recordings(folders) -> list[Recording]:
         if key in seen:
             raise UserError(f"dataset folder {f} is given twice; give each recording once")
         seen.add(key)
-    return [load_recording(f) for f in folders]
+    return [load_recording(f, frame_step) for f in folders]
 
 
 def histogram(values: np.ndarray) -> list[int]:

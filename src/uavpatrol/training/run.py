@@ -56,6 +56,8 @@ class TrainConfig:
     progress: bool = True
     loss: LossConfig = LossConfig()
     augment: AugmentConfig = AugmentConfig()
+    frame_step: int = 1
+    """Use every ``frame_step``-th labeled frame of each ``data`` recording (``val_data`` is read whole)."""
     init: str | None = None
     """Weights to start from (fine-tuning): a RUN folder or .pt of the same model and build arguments.
     Ignored when the run resumes from its own last.pt."""
@@ -70,6 +72,8 @@ class TrainConfig:
                             f"{self.batch_size}")
         if not self.lr > 0:
             raise UserError(f"--lr must be positive, got {self.lr}")
+        if self.frame_step < 1:
+            raise UserError(f"--frame-step must be >= 1, got {self.frame_step}")
         if self.threads is not None and self.threads < 1:
             raise UserError(f"--threads must be >= 1, got {self.threads}")
         try:
@@ -124,7 +128,7 @@ def _train(config: TrainConfig, ctx: distributed.DistContext) -> dict:
     run_dir = Path(config.out)
     if ctx.is_main:
         run_dir.mkdir(parents=True, exist_ok=True)
-    recordings = load_recordings(config.data)
+    recordings = load_recordings(config.data, config.frame_step)
     if config.val_data:
         train_recs, val_recs = recordings, load_recordings(config.val_data)
     else:
