@@ -10,15 +10,23 @@ navigator, the stop rule or the end of the video turn waiting references into sk
 frames with the reason; nothing gets a made-up label. A lost navigator is looked for
 again in each later frame (``fast``), so labelling resumes after a black stretch.
 
-Methods (measured by ``uavpatrol bench label`` on simulator footage, docs/benchmarks.md):
+Methods (measured by ``uavpatrol bench label`` on 900-frame 1920x1080 simulator clips,
+world seeds 600 nadir / 601 oblique 45 deg, photometric effects on; docs/benchmarks.md):
 
 * ``fast`` (default): :class:`~uavpatrol.labeling.tracker.PatchTracker` on full-resolution
-  grayscale inside a small predicted window + :class:`~uavpatrol.labeling.matching.FlowMatcher`
-  at 1/4 resolution, decoding in a background thread. Sub-pixel tracking and flow make it
-  both faster and more accurate than the paper's method; no direction smoothing (the
-  pair span already averages over ~20 frames, and smoothing lags behind turns).
+  grayscale inside a small window around the position predicted from the camera motion,
+  :class:`~uavpatrol.labeling.matching.FlowMatcher` at 480 px width, decoding in a
+  background thread. Chosen because it is both faster and more accurate than the
+  paper's method: 33-54 frames/s with decoding on this shared 2-core machine, 100 % of
+  labels within 5 deg (median 0.4 / 0.9 deg), 93-96 % coverage. Whole-pixel CSRT boxes
+  cost ~2 deg per label over a 20 px pair; sub-pixel matching and flow do not. Tried and
+  dropped: LK with 400 corners, a 15 px window and 3 levels (3x slower, no more accurate);
+  frame-to-frame templates (0.03 px/frame drift, 2.5 deg bias); a key patch refreshed from
+  blurred frames (lost the navigator in long blur episodes). No direction smoothing: the
+  pair already spans ~20 frames, and smoothing lags behind turns.
 * ``sift-full``: the paper's method: CSRT on full-resolution colour frames, SIFT matching
-  on full-resolution frames, 3-value direction averaging.
+  on full-resolution frames, 3-value direction averaging. About 1.5 s a frame on an idle
+  core, 10 s a frame on this machine under load: hundreds of times slower.
 """
 
 from __future__ import annotations
