@@ -32,8 +32,14 @@ def register(subparsers) -> None:
                    help="what a drone silent for --failsafe-after seconds is told to do (default return)")
     p.add_argument("--failsafe-after", type=float, default=10.0, help="seconds of silence before it (default 10)")
     p.add_argument("--station", action=argparse.BooleanOptionalAction, default=True,
-                   help="serve the ground station page while flying (default on)")
-    p.add_argument("--station-port", type=int, default=8765, help="ground-station port (default 8765)")
+                   help="serve the ground station page on the flight's messages while flying (default on; "
+                        "--no-station: none)")
+    p.add_argument("--station-host", default="127.0.0.1",
+                   help="address the ground station binds (default 127.0.0.1; any other needs --station-token)")
+    p.add_argument("--station-port", type=int, default=8765, help="ground-station port (default 8765; 0 = any free)")
+    p.add_argument("--station-token", default=None,
+                   help="token the station's control actions must present (required off loopback); open the "
+                        "page as http://HOST:PORT/#token=TOKEN")
     p.set_defaults(handler=run)
 
 
@@ -49,12 +55,22 @@ def _geo_origin(text, world):
     return GeoOrigin(*world.origin_lat_lon) if world is not None else None
 
 
+def _station_config(args):
+    """The station's config, checked before anything flies (UserError for an unsafe bind)."""
+    if not args.station:
+        return None
+    from uavpatrol.station.launch import StationConfig
+
+    return StationConfig(host=args.station_host, port=args.station_port, token=args.station_token)
+
+
 def run(args) -> int:
     from uavpatrol.runtime.bus import MessageBus
     from uavpatrol.runtime.flight import FlightPlan, fly, load_instructions, load_policy, open_link
     from uavpatrol.runtime.loop import LoopConfig
     from uavpatrol.runtime.watchdog import WatchdogConfig
 
+    station_config = _station_config(args)
     world = None
     if args.world is not None:
         from uavpatrol.sim.world import load_world
@@ -66,30 +82,33 @@ def run(args) -> int:
         loop = LoopConfig(duration_s=args.duration)
     except ValueError as exc:
         raise UserError(str(exc)) from exc
+    if station_config is not None:
+        from uavpatrol.station.launch import live_preview
+
+        loop = live_preview(loop)
     log = args.log or f"runs/flights/fly-{datetime.datetime.now():%Y%m%d-%H%M%S}.jsonl"
     plan = FlightPlan(altitude_m=args.altitude,
                       instructions=tuple(load_instructions(args.instructions)) if args.instructions else (),
                       watchdog=watchdog, loop=loop, log_path=log)
     link = open_link(args.link, args.video, args.dji_telemetry_port, _geo_origin(args.geo_origin, world))
     bus = MessageBus()
-    station = []
-
-    def start_station(_loop):
-        if not args.station:
-            return
-        from uavpatrol.station.launch import StationConfig, build_station, start_station_thread
+    station = None
+    if station_config is not None:
+        from uavpatrol.station.launch import build_station, start_station_thread
         from uavpatrol.station.maps import map_from_world
 
-        config = StationConfig(port=args.station_port)
-        hub = build_station(config, map_view=map_from_world(world) if world is not None else None, bus=bus)
-        station.append(start_station_thread(hub, config.host, config.port))
-        print(f"ground station on {station[0].url}", flush=True)
-
+        hub = build_station(station_config, map_view=map_from_world(world) if world is not None else None, bus=bus)
+        station = start_station_thread(hub, station_config.host, station_config.port)
+        print(f"ground station on {station.url}" + ("  (control needs the token)" if station_config.token else ""),
+              flush=True)
     print(f"flying {args.model} over {link.name}; Ctrl-C holds the drone and ends the flight", flush=True)
     try:
-        stats = fly(link, policy, plan, bus, on_ready=start_station)
+        stats = fly(link, policy, plan, bus)
     finally:
-        for s in station:
-            s.stop()
-    print(f"{stats.get('ticks')} ticks, final state {stats.get('state')}; log {stats['log']}")
+        if station is not None:
+            station.stop()
+    if stats.get("interrupted"):
+        print(f"interrupted: the drone was told to hold; log {stats['log']}")
+    else:
+        print(f"{stats.get('ticks')} ticks, final state {stats.get('state')}; log {stats['log']}")
     return 0

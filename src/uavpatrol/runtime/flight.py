@@ -120,10 +120,10 @@ class FlightPlan:
     connect_timeout_s: float = 15.0
 
 
-def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None, on_ready=None) -> dict:
+def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None) -> dict:
     """Connect, take off, fly until the duration ends, the patrol lands or Ctrl-C (an
     operator stop: the drone holds), then disconnect. Returns the loop's statistics plus the
-    log path. ``on_ready(loop)`` is called once the loop exists (e.g. to start a station)."""
+    log path. Every message goes to ``bus`` (give the ground station's, to watch the flight)."""
     bus = bus or MessageBus()
     try:
         link.connect(plan.connect_timeout_s)
@@ -149,8 +149,6 @@ def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None
                 plan.instructions))
             bus.add_callback(writer.write)
         loop = RuntimeLoop(link, policy, pilot, bus, plan.loop)
-        if on_ready is not None:
-            on_ready(loop)
         try:
             stats = loop.run()
         except KeyboardInterrupt:

@@ -5,22 +5,29 @@ Line 1 is the header ``{"log": "uavpatrol-flight", "version": 1, "link", "contro
 :mod:`uavpatrol.runtime.replay` needs to rebuild the same :class:`~uavpatrol.runtime.pilot.Pilot`.
 Every following line is one message of :mod:`uavpatrol.runtime.messages` in the order the
 loop published it (per tick: operator, frame, prediction, telemetry, fault, command).
+Camera previews are kept at most once per :data:`LOG_PREVIEW_PERIOD_S` (a flight with a
+station attached has one on every frame, for the page's 10 fps view; the log keeps the 2 per
+second of the loop's default, to look at: replay never reads them).
 """
 
 from __future__ import annotations
 
 import json
 import threading
+from dataclasses import replace
 from pathlib import Path
 
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import ensure_writable_parent
-from uavpatrol.runtime.messages import Message, MessageError, decode_message
+from uavpatrol.runtime.messages import FrameInfo, Message, MessageError, decode_message
 
 LOG_FORMAT = "uavpatrol-flight"
 LOG_VERSION = 1
 FLUSH_EVERY = 20
 """Lines between flushes: a crash loses at most about one second of a 10 Hz flight."""
+LOG_PREVIEW_PERIOD_S = 0.45
+"""Seconds [flight clock] from one logged preview to the next, at least: every 5th frame at
+10 Hz (the loop's default ``preview_every``) passes, with room for the frames' jitter."""
 
 
 class FlightLogWriter:
@@ -32,6 +39,7 @@ class FlightLogWriter:
         self._file = self.path.open("w", encoding="utf-8")
         self._lock = threading.Lock()
         self._pending = 0
+        self._last_preview_s = -float("inf")
         self._file.write(json.dumps({"log": LOG_FORMAT, "version": LOG_VERSION, **header}, allow_nan=False) + "\n")
         self._file.flush()
 
@@ -39,6 +47,11 @@ class FlightLogWriter:
         with self._lock:
             if self._file.closed:
                 return
+            if isinstance(message, FrameInfo) and message.jpeg_base64 is not None:
+                if message.time_s - self._last_preview_s < LOG_PREVIEW_PERIOD_S:
+                    message = replace(message, jpeg_base64=None)
+                else:
+                    self._last_preview_s = message.time_s
             self._file.write(message.to_json() + "\n")
             self._pending += 1
             if self._pending >= FLUSH_EVERY:

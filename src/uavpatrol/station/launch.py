@@ -2,7 +2,8 @@
 
 :func:`build_station` is what ``uavpatrol station`` runs; :func:`start_station_thread`
 serves a station in a background thread, for ``uavpatrol fly`` (which hands over the
-runtime's message bus) and for tests (real sockets on loopback, a free port).
+runtime's message bus) and for tests (real sockets on loopback, a free port);
+:func:`live_preview` is the loop config a flight with a station attached runs.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 import asyncio
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from uavpatrol.errors import UserError
 from uavpatrol.station import auth
@@ -21,6 +22,8 @@ from uavpatrol.station.server import build_app
 from uavpatrol.station.session import Mission
 
 STARTUP_TIMEOUT_S = 15.0
+PREVIEW_WIDTH_PX = 400
+"""Width [px] of the camera previews a station is sent: the network view's width."""
 
 
 @dataclass(frozen=True)
@@ -53,6 +56,13 @@ def build_station(config: StationConfig, map_view: MapView | None = None, bus=No
     if bus is not None:
         hub.attach_when_running(bus)
     return hub
+
+
+def live_preview(loop_config):
+    """``loop_config`` (a :class:`uavpatrol.runtime.loop.LoopConfig`) with a camera preview on
+    every frame, :data:`PREVIEW_WIDTH_PX` wide: the page's camera view then runs at the loop's
+    10 Hz instead of the default 2 Hz of the flight log's previews."""
+    return replace(loop_config, preview_every=1, preview_width_px=PREVIEW_WIDTH_PX)
 
 
 def _uvicorn_server(hub: Hub, host: str, port: int):

@@ -29,6 +29,7 @@ from uavpatrol.runtime.bus import MessageBus
 from uavpatrol.runtime.loop import LoopConfig, RuntimeLoop
 from uavpatrol.runtime.pilot import Pilot
 from uavpatrol.runtime.watchdog import WatchdogConfig
+from uavpatrol.station.launch import live_preview
 from uavpatrol.station.maps import MapView, map_from_world
 
 MAP_SIZE_PX = 2048
@@ -173,7 +174,7 @@ class SimulatedPatrols:
         home_m = (float(env.state.x_m), float(env.state.y_m))
         pilot = ReportingPilot(ControllerConfig(), WatchdogConfig(), telemetry_period_s=link.expected_telemetry_period_s,
                                home_m=home_m, instructions=list(instructions), report=report)
-        loop = RuntimeLoop(link, policy, pilot, bus, LoopConfig(preview_every=1, preview_width_px=400))
+        loop = RuntimeLoop(link, policy, pilot, bus, live_preview(LoopConfig()))
         thread = threading.Thread(target=loop.run, name="simulated-patrol", daemon=True)
         thread.start()
         title = f"world {world_obj.name}, model {model}, {altitude_m:.0f} m"

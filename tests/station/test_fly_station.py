@@ -1,0 +1,112 @@
+"""`uavpatrol fly` with its ground station: two real processes (`simulate-serve` and `fly
+--link sim`), the station on the runtime's own bus, watched in real chromium."""
+
+from __future__ import annotations
+
+import math
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from uavpatrol.runtime.flightlog import LOG_PREVIEW_PERIOD_S, read_flight_log
+from uavpatrol.runtime.messages import FrameInfo
+
+WORLD = "0"
+TOKEN = "fly-token-0123456789"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def uavpatrol(*args, **kwargs):
+    return subprocess.Popen([sys.executable, "-m", "uavpatrol.cli.main", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, **kwargs)
+
+
+def wait_for_line(process, pattern: str, timeout_s: float) -> re.Match:
+    """The first stdout line of ``process`` matching ``pattern`` (fails on exit or timeout)."""
+    deadline = time.monotonic() + timeout_s
+    seen = []
+    while time.monotonic() < deadline:
+        line = process.stdout.readline()
+        if not line:
+            pytest.fail(f"process ended before printing {pattern!r}: {''.join(seen)}")
+        seen.append(line)
+        match = re.search(pattern, line)
+        if match:
+            return match
+    pytest.fail(f"no line matching {pattern!r} within {timeout_s} s: {''.join(seen)}")
+
+
+@pytest.fixture
+def simulator():
+    port = free_port()
+    process = uavpatrol("simulate-serve", "--world", WORLD, "--port", str(port), "--mavlink", "off",
+                        "--dji-port", "-1", "--video-port", "-1", "--duration", "150")
+    wait_for_line(process, r"^sim protocol", 60)
+    yield port
+    process.send_signal(signal.SIGTERM)
+    process.communicate(timeout=20)
+
+
+def frames_and_time(page) -> tuple[int, float]:
+    return page.evaluate("[window.station.metrics.frames, performance.now()]")
+
+
+def test_fly_serves_its_station_with_the_drone_moving_and_the_camera_at_10_fps(page, simulator, tmp_path,
+                                                                             artifacts):
+    fly = uavpatrol("fly", "--link", f"sim:127.0.0.1:{simulator}", "--model", "oracle", "--world", WORLD,
+                    "--duration", "60", "--station-port", "0", "--station-token", TOKEN,
+                    "--log", str(tmp_path / "flight.jsonl"))
+    try:
+        url = wait_for_line(fly, r"ground station on (http://127\.0\.0\.1:\d+/)  \(control needs the token\)",
+                            60).group(1)
+        page.goto(url + "#token=" + TOKEN)
+        page.wait_for_function("window.station.state.authorised === true")
+        page.wait_for_function("window.station.track.size > 20", timeout=60_000)
+        first = page.evaluate("window.station.state.telemetry")
+        page.wait_for_timeout(2000)
+        moved = page.evaluate("window.station.state.telemetry")
+        assert math.dist((first["x_m"], first["y_m"]), (moved["x_m"], moved["y_m"])) > 4.0
+        assert moved["link"] == "ok"
+
+        page.wait_for_function("window.station.metrics.frames > 10")
+        frames0, t0 = frames_and_time(page)
+        page.wait_for_timeout(5000)
+        frames1, t1 = frames_and_time(page)
+        fps = (frames1 - frames0) / ((t1 - t0) / 1000)
+        assert fps >= 9.0, f"camera view at {fps:.1f} fps"
+        assert page.evaluate("window.station.state.command.source") == "policy"
+        page.screenshot(path=str(artifacts / "fly_station.png"))
+        print(f"fly + station: camera view {fps:.1f} fps over {(t1 - t0) / 1000:.1f} s")
+    finally:
+        fly.send_signal(signal.SIGINT)      # Ctrl-C: the drone holds, the flight ends
+        out, _ = fly.communicate(timeout=30)
+    assert fly.returncode == 0, out
+    assert f"interrupted: the drone was told to hold; log {tmp_path / 'flight.jsonl'}" in out, out
+    # every frame carried a preview for the page; the log kept two a second of them
+    frames = [m for m in read_flight_log(tmp_path / "flight.jsonl")[1] if isinstance(m, FrameInfo)]
+    assert len(frames) > 50 and frames[0].jpeg_base64 is not None
+    kept = np.array([f.time_s for f in frames if f.jpeg_base64 is not None])
+    assert np.diff(kept).min() >= LOG_PREVIEW_PERIOD_S and len(kept) >= len(frames) / 6
+
+
+def test_fly_refuses_an_open_station_without_a_token_before_it_flies():
+    result = subprocess.run([sys.executable, "-m", "uavpatrol.cli.main", "fly", "--link", "sim:127.0.0.1:9",
+                             "--model", "oracle", "--station-host", "0.0.0.0"],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2, result.stderr
+    assert "refusing to bind the ground station to 0.0.0.0 without a token" in result.stderr
+    short = subprocess.run([sys.executable, "-m", "uavpatrol.cli.main", "fly", "--link", "sim:127.0.0.1:9",
+                            "--model", "oracle", "--station-token", "short"],
+                           capture_output=True, text=True, timeout=60)
+    assert short.returncode == 2 and "the station token must have 12..256 characters, got 5" in short.stderr
