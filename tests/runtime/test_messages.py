@@ -6,8 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uavpatrol.runtime.messages import (
-    MESSAGE_TYPES, Command, Fault, FrameInfo, MessageError, Operator, PredictionInfo, Status, Telemetry,
-    decode_message,
+    MESSAGE_TYPES, MESSAGES_VERSION, Command, Fault, FrameInfo, InstructionProgress, MessageError, Operator,
+    PredictionInfo, Status, Telemetry, decode_message,
 )
 
 SAMPLES = [
@@ -20,6 +20,9 @@ SAMPLES = [
     Status(time_s=3.0, state="flying", controller_state="follow", instruction="left", ticks=30),
     Fault(time_s=3.0, fault="stale_frame", severity="warning", detail="no frame for 0.31 s"),
     Operator(action="stop"),
+    Command(time_s=2.1, forward_mps=3.0, right_mps=0.0, yaw_rate_rps=0.4, source="policy", frame_index=8,
+            chosen_direction=0.5454545, instruction_id=3),
+    InstructionProgress(time_s=4.0, instruction_id=3, status="active", label="#2 left"),
 ]
 
 
@@ -32,7 +35,7 @@ def test_round_trip_is_exact(message):
 def test_table_lists_every_kind_with_its_rate():
     assert {k: c.rate_hz for k, c in MESSAGE_TYPES.items()} == {
         "telemetry": 10.0, "frame": 10.0, "prediction": 10.0, "command": 10.0, "status": 1.0,
-        "fault": None, "operator": None,
+        "instruction": None, "fault": None, "operator": None,
     }
 
 
@@ -66,6 +69,37 @@ def test_refuses_missing_field_nan_and_oversize():
     with pytest.raises(MessageError, match="sum to"):
         PredictionInfo(time_s=0, frame_index=0, weights=(0.2, 0.2), means=(0, 0), sigma=0.05, translation=0,
                        latency_ms=0)
+
+
+def test_version_1_commands_decode_to_the_same_values_without_a_chosen_direction():
+    assert MESSAGES_VERSION == 2
+    v1 = ('{"time_s":2.0,"forward_mps":4.0,"right_mps":0.5,"yaw_rate_rps":-0.2,"source":"policy",'
+          '"frame_index":7,"up_mps":0.0,"sent":true,"kind":"command"}')
+    assert decode_message(v1) == SAMPLES[3]
+    assert (SAMPLES[3].chosen_direction, SAMPLES[3].instruction_id) == (None, None)
+
+
+@pytest.mark.parametrize("patch, needle", [
+    ({"chosen_direction": 1.5}, "chosen_direction = 1.5 outside"),
+    ({"chosen_direction": "left"}, "chosen_direction must be a number"),
+    ({"instruction_id": 0}, "instruction_id = 0 outside"),
+    ({"instruction_id": 2.0}, "instruction_id must be an integer"),
+])
+def test_refuses_bad_chosen_direction_and_instruction(patch, needle):
+    d = {**json.loads(SAMPLES[7].to_json()), **patch}
+    with pytest.raises(MessageError, match=needle):
+        decode_message(json.dumps(d))
+
+
+@pytest.mark.parametrize("patch, needle", [
+    ({"status": "finished"}, "status = 'finished' not one of queued, active, done, missed, replaced, cancelled"),
+    ({"instruction_id": -1}, "instruction_id = -1 outside"),
+    ({"label": "x" * 201}, "label longer than 200"),
+])
+def test_refuses_bad_instruction_progress(patch, needle):
+    d = {**json.loads(SAMPLES[8].to_json()), **patch}
+    with pytest.raises(MessageError, match=needle):
+        decode_message(json.dumps(d))
 
 
 @settings(max_examples=300, deadline=None)

@@ -72,5 +72,27 @@ def test_flight_log_reader_skips_a_torn_last_line_and_names_bad_ones(tmp_path):
     with pytest.raises(UserError, match=":2: unknown message kind"):
         read_flight_log(path)
     path.write_text('{"log": "something else"}\n')
-    with pytest.raises(UserError, match="not a version-1"):
+    with pytest.raises(UserError, match="not a uavpatrol flight log of version 1, 2"):
         read_flight_log(path)
+
+
+def test_a_version_1_log_reads_and_replays_to_the_same_commands(tmp_path):
+    messages = synthetic_flight(Pilot(ControllerConfig(), WatchdogConfig(), 0.1))
+    lines = [json.dumps({"log": "uavpatrol-flight", "version": 1, **header()})]
+    chosen = []
+    for m in messages:   # what version 1 wrote: no chosen direction, no instruction id
+        d = m.to_dict()
+        if d["kind"] == "command":
+            chosen.append(d.pop("chosen_direction"))
+            assert d.pop("instruction_id") is None
+        lines.append(json.dumps(d))
+    # the controller chose on each of the 62 policy ticks (not while stopped or holding)
+    sources = [m.source for m in messages if m.kind == "command"]
+    assert [c is not None for c in chosen] == [s == "policy" for s in sources] and sources.count("policy") == 62
+    path = tmp_path / "v1.jsonl"
+    path.write_text("\n".join(lines) + "\n")
+    head, logged = read_flight_log(path)
+    assert head["version"] == 1 and len(logged) == len(messages)
+    assert all(m.chosen_direction is None for m in logged if m.kind == "command")
+    result = replay_log(path)
+    assert result.commands == 80 and result.identical

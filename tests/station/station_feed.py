@@ -30,7 +30,7 @@ def publish_tick(bus: MessageBus, i: int, x_m: float, y_m: float, yaw_rad: float
         bus.publish(PredictionInfo(time_s=t + 0.005, frame_index=i, weights=(0.7, 0.3), means=(0.1 * math.sin(t), 0.6),
                                    sigma=0.05, translation=0.2 * math.cos(t), latency_ms=5.0))
         bus.publish(Command(time_s=t + 0.02, forward_mps=5.0, right_mps=0.5, yaw_rate_rps=0.1, source="policy",
-                            frame_index=i))
+                            frame_index=i, chosen_direction=0.1 * math.sin(t)))
     bus.publish(Telemetry(time_s=t, x_m=x_m, y_m=y_m, altitude_m=60.0, yaw_rad=yaw_rad, forward_mps=5.0,
                           right_mps=0.0, battery_percent=87.0, mode="OFFBOARD", armed=True, link_age_s=0.02))
     if i % 10 == 0:

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import signal
@@ -15,7 +16,7 @@ import numpy as np
 import pytest
 
 from uavpatrol.runtime.flightlog import LOG_PREVIEW_PERIOD_S, read_flight_log
-from uavpatrol.runtime.messages import FrameInfo
+from uavpatrol.runtime.messages import Command, FrameInfo, InstructionProgress, Status
 
 WORLD = "0"
 TOKEN = "fly-token-0123456789"
@@ -64,9 +65,11 @@ def frames_and_time(page) -> tuple[int, float]:
 
 def test_fly_serves_its_station_with_the_drone_moving_and_the_camera_at_10_fps(page, simulator, tmp_path,
                                                                              artifacts):
+    instructions = tmp_path / "instructions.json"
+    instructions.write_text(json.dumps([{"turn_deg": 90, "label": "left at the first crossing"}]))
     fly = uavpatrol("fly", "--link", f"sim:127.0.0.1:{simulator}", "--model", "oracle", "--world", WORLD,
                     "--duration", "60", "--station-port", "0", "--station-token", TOKEN,
-                    "--log", str(tmp_path / "flight.jsonl"))
+                    "--instructions", str(instructions), "--log", str(tmp_path / "flight.jsonl"))
     try:
         url = wait_for_line(fly, r"ground station on (http://127\.0\.0\.1:\d+/)  \(control needs the token\)",
                             60).group(1)
@@ -93,8 +96,15 @@ def test_fly_serves_its_station_with_the_drone_moving_and_the_camera_at_10_fps(p
         out, _ = fly.communicate(timeout=30)
     assert fly.returncode == 0, out
     assert f"interrupted: the drone was told to hold; log {tmp_path / 'flight.jsonl'}" in out, out
+    messages = read_flight_log(tmp_path / "flight.jsonl")[1]
+    # the instruction's progress, the status naming it and the choice it made, as messages
+    progress = [(m.instruction_id, m.status, m.label) for m in messages if isinstance(m, InstructionProgress)]
+    assert progress[:2] == [(1, "queued", "left at the first crossing"), (1, "active", "left at the first crossing")]
+    assert next(m for m in messages if isinstance(m, Status)).instruction == "left at the first crossing"
+    steered = [m for m in messages if isinstance(m, Command) and m.instruction_id == 1]
+    assert steered and all(m.chosen_direction is not None for m in steered)
     # every frame carried a preview for the page; the log kept two a second of them
-    frames = [m for m in read_flight_log(tmp_path / "flight.jsonl")[1] if isinstance(m, FrameInfo)]
+    frames = [m for m in messages if isinstance(m, FrameInfo)]
     assert len(frames) > 50 and frames[0].jpeg_base64 is not None
     kept = np.array([f.time_s for f in frames if f.jpeg_base64 is not None])
     assert np.diff(kept).min() >= LOG_PREVIEW_PERIOD_S and len(kept) >= len(frames) / 6

@@ -60,6 +60,9 @@ def test_page_shows_an_external_flight_with_camera_at_10_fps(page, external_stat
     assert page.text_content("#st-battery") == "87 %"
     assert float(page.text_content("#camera-fps").split()[0]) >= 9.0
     assert page.evaluate("window.station.history.length") == 40
+    # the chart plots the direction the controller chose (the feed's command), frame by frame
+    assert page.evaluate("window.station.history[39]") == [round(0.1 * 39 + 0.005, 2), round(0.1 * math.sin(3.9), 4), round(0.2 * math.cos(3.9), 4)]
+    assert page.evaluate("window.station.state.command.chosen_direction") == pytest.approx(0.1 * math.sin(3.9))
     page.screenshot(path=str(artifacts / "external_flight.png"))
 
 

@@ -93,3 +93,19 @@ def test_patrol_control_without_a_simulator():
         False, "this station follows an external flight; it cannot start a patrol")
     assert mission.handle({"type": "patrol_stop"}) == (False, "no patrol is running")
     assert mission.session_view() == {"running": False, "external": True}
+
+
+def test_runtime_instruction_progress_moves_the_marker_it_names():
+    mission = Mission(bus=MessageBus())
+    place(mission, "left", 10.0, 0.0)
+    place(mission, "right", 50.0, 0.0)
+    changes = []
+    mission.on_change = changes.append
+    for label, status in [("#2 right", "queued"), ("#2 right", "active"), ("left at the next crossing", "done"),
+                          ("#1 left", "cancelled"), ("#1 left", "replaced")]:
+        mission.instruction_progress(label, status)
+    assert [(v["label"], v["status"]) for v in mission.instruction_views()] == [("#1 left", "missed"),
+                                                                               ("#2 right", "active")]
+    mission.instruction_progress("#2 right", "done")
+    assert mission.instruction_views()[1]["status"] == "done"
+    assert changes == ["instructions"] * 3

@@ -4,27 +4,15 @@ import cv2
 import numpy as np
 import pytest
 
-from uavpatrol.models.mixture import Mixture
 from uavpatrol.runtime.messages import Command, Fault, FrameInfo, PredictionInfo, Status, Telemetry
 from uavpatrol.station.frames import FrameComposer
 from uavpatrol.station.protocol import FRAME_HEADER
-from uavpatrol.station.state import FlightState, Track, chosen_direction
+from uavpatrol.station.state import FlightState, Track
 
 
 def telemetry(t, x=0.0, y=0.0, link_age_s=0.0):
     return Telemetry(time_s=t, x_m=x, y_m=y, altitude_m=60.0, yaw_rad=0.5, forward_mps=3.0, right_mps=4.0,
                      link_age_s=link_age_s)
-
-
-def test_chosen_direction_is_the_straightest_candidate_or_the_heaviest_mean():
-    two_roads = Mixture(np.array([0.5, 0.5, 0.0]), np.array([0.6, -0.2, 0.0]), 0.05)
-    assert chosen_direction(two_roads) == pytest.approx(-0.19191919, abs=1e-6)
-    flat = Mixture(np.array([0.25, 0.15, 0.6]), np.array([0.6, -0.2, 0.4]), 0.05)
-    # the run above 0.3 around 0.4 covers grid points 67..72: midpoint (0.35354 + 0.45455) / 2
-    assert chosen_direction(flat) == pytest.approx(0.40404040, abs=1e-6)
-    # no grid point above 0.3 (the 0.5 peak falls between grid points): the heaviest mean
-    nothing = Mixture(np.array([0.25, 0.25, 0.5]), np.array([0.9, -0.9, -0.50505]), 0.005)
-    assert chosen_direction(nothing) == -0.50505
 
 
 def test_track_grows_and_snapshot_decimates_keeping_the_ends():
@@ -51,14 +39,18 @@ def test_flight_state_views_rates_latency_link_and_warnings():
     assert flight.frame_rate_hz == pytest.approx(10.0)
     pred = flight.on_message(PredictionInfo(time_s=4.02, frame_index=20, weights=(0.5, 0.5), means=(0.6, -0.2),
                                             sigma=0.05, translation=0.25, latency_ms=6.0))
-    assert pred["direction"] == pytest.approx(-0.19191919, abs=1e-6)
-    assert len(pred["candidates"]) == 2
-    cmd = flight.on_message(Command(time_s=4.035, forward_mps=5.0, right_mps=0.5, yaw_rate_rps=-0.1,
-                                    source="policy", frame_index=20))
-    assert cmd["source"] == "policy"
+    assert pred["direction"] is None        # the controller has not chosen yet
+    assert pred["candidates"] == pytest.approx([-0.19191919, 0.5959596], abs=1e-6)
+    # an instruction picked the left road (0.596), not the straightest (-0.192)
+    cmd = flight.on_message(Command(time_s=4.035, forward_mps=5.0, right_mps=0.5, yaw_rate_rps=0.6,
+                                    source="policy", frame_index=20, chosen_direction=0.5959596, instruction_id=2))
+    assert (cmd["source"], cmd["chosen_direction"], cmd["instruction_id"]) == ("policy", 0.5959596, 2)
+    assert cmd["chart"] == [4.02, 0.596, 0.25]
+    assert flight.prediction["direction"] == 0.5959596
     assert flight.control_latency_ms == pytest.approx(35.0)
-    flight.on_message(Command(time_s=4.135, forward_mps=5.0, right_mps=0.5, yaw_rate_rps=-0.1,
-                              source="hold", frame_index=20))   # a later tick, no new frame
+    later = flight.on_message(Command(time_s=4.135, forward_mps=5.0, right_mps=0.5, yaw_rate_rps=-0.1,
+                                      source="hold", frame_index=20))   # a later tick, no new frame
+    assert later["chart"] is None and flight.prediction["direction"] == 0.5959596
     assert flight.control_latency_ms == pytest.approx(35.0)
     status = flight.on_message(Status(time_s=5.0, state="flying", instruction="#1 left"))
     assert status["instruction"] == "#1 left"
@@ -67,7 +59,7 @@ def test_flight_state_views_rates_latency_link_and_warnings():
                        "detail": "no frame 0.4 s"}
     snap = flight.snapshot()
     assert snap["track"] == [[10.0, 20.0], [0.0, 0.0], [0.0, 0.0]]
-    assert snap["history"] == [[4.02, -0.1919, 0.25]]
+    assert snap["history"] == [[4.02, 0.596, 0.25]]
     assert len(snap["warnings"]) == 1 and snap["status"]["state"] == "flying"
 
 
@@ -77,35 +69,55 @@ def _jpeg(value=90):
 
 
 def _prediction(index):
-    return {"frame_index": index, "weights": [1.0], "means": [0.0], "sigma": 0.05, "translation": 0.5,
-            "direction": 0.0}
+    return {"frame_index": index, "weights": [0.5, 0.5], "means": [0.0, 0.6], "sigma": 0.05, "translation": 0.5,
+            "direction": None}
 
 
-def test_frame_composer_pairs_frames_with_their_prediction_and_skips_old_ones():
+def yellow_pixels(image, direction):
+    """How many pixels along the ray of ``direction`` from the fan's origin are yellow (BGR 0, 255, 255)."""
+    from uavpatrol.evaluation.overlay import fan_geometry, point_along
+
+    origin, r_min, r_max = fan_geometry(image.shape[1], image.shape[0])
+    count = 0
+    for r in np.linspace(r_min + 5, r_max - 5, 40):
+        u, v = point_along(origin, direction, r)
+        count += int(np.abs(image[v, u].astype(int) - [0, 255, 255]).sum() < 90)
+    return count
+
+
+def test_frame_composer_pairs_frames_with_their_prediction_and_choice_and_skips_old_ones():
     comp = FrameComposer()
     comp.add_frame(1, 0.1, _jpeg())
-    assert comp.take_ready() is None               # its prediction is not in yet
+    comp.add_prediction(_prediction(1))
+    assert comp.take_ready() is None               # the controller's choice is not in yet
     comp.add_frame(2, 0.2, _jpeg())
     comp.add_prediction(_prediction(2))
+    comp.add_command(2, 0.5959596)                 # an instruction chose the left road
+    comp.add_command(2, None)                      # a later hold answering frame 2 changes nothing
     job = comp.take_ready()
-    assert (job.index, job.prediction["frame_index"]) == (2, 2)
+    assert (job.index, job.prediction["frame_index"], job.chosen_direction) == (2, 2, 0.5959596)
     assert comp.dropped == 1                       # frame 1 was older: skipped
     assert comp.take_ready() is None
     comp.add_frame(3, 0.3, _jpeg())
-    comp.add_prediction(_prediction(4))            # frame 3's prediction will never come
+    comp.add_prediction(_prediction(3))
+    comp.add_command(3, None)                      # the controller chose nothing (holding)
     job3 = comp.take_ready()
-    assert job3.index == 3 and job3.prediction is None
+    comp.add_frame(4, 0.4, _jpeg())
+    comp.add_command(5, 0.0)                       # frame 4's prediction and command will never come
+    job4 = comp.take_ready()
+    assert job4.index == 4 and job4.prediction is None and job4.chosen_direction is None
     data = comp.compose(job)
     magic, index, time_s = FRAME_HEADER.unpack(data[:16])
     assert (magic, index, time_s) == (b"UPF1", 2, 0.2)
     image = cv2.imdecode(np.frombuffer(data[16:], np.uint8), cv2.IMREAD_COLOR)
     assert image.shape == (225, 400, 3)
-    # The straight-ahead chosen line is yellow (BGR 0, 255, 255) in the column above the origin.
-    column = image[120:200, 198:202].reshape(-1, 3).astype(int)
-    assert (np.abs(column - [0, 255, 255]).sum(axis=1) < 90).sum() > 100
+    # the chosen line is yellow along the left road, the straight candidate stays green
+    assert yellow_pixels(image, 0.5959596) >= 35 and yellow_pixels(image, 0.0) == 0
     # The cyan translation tick sits at column_from_translation(0.5, 400) = 299.5 -> 300.
     assert np.abs(image[218, 300].astype(int) - [255, 255, 0]).sum() < 90
-    plain = cv2.imdecode(np.frombuffer(comp.compose(job3)[16:], np.uint8), cv2.IMREAD_COLOR)
+    holding = cv2.imdecode(np.frombuffer(comp.compose(job3)[16:], np.uint8), cv2.IMREAD_COLOR)
+    assert yellow_pixels(holding, 0.5959596) == 0 and yellow_pixels(holding, 0.0) == 0   # nothing chosen
+    plain = cv2.imdecode(np.frombuffer(comp.compose(job4)[16:], np.uint8), cv2.IMREAD_COLOR)
     assert np.abs(plain.astype(int) - 90).max() < 10   # no overlay without a prediction
 
 
@@ -113,6 +125,7 @@ def test_frame_composer_refuses_garbage_previews():
     comp = FrameComposer()
     comp.add_frame(1, 0.1, b"not a jpeg")
     comp.add_prediction(_prediction(1))
+    comp.add_command(1, 0.0)
     with pytest.raises(ValueError, match="not a decodable image"):
         comp.compose(comp.take_ready())
 

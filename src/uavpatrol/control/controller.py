@@ -105,10 +105,23 @@ class PatrolController:
         self._battery_was_low = False
         self._breach_was = None
         self._notes: list[str] = []
+        self._instruction_events: list[tuple[str, int]] = []
 
     @property
     def state(self) -> PatrolState:
         return self.machine.state
+
+    def take_instruction_events(self) -> tuple[tuple[str, int], ...]:
+        """What became of instructions since the last call, oldest first: (``queued`` |
+        ``activated`` | ``done`` | ``missed`` | ``replaced`` | ``cancelled``, instruction id)."""
+        events, self._instruction_events = tuple(self._instruction_events), []
+        return events
+
+    def clear_instructions(self) -> None:
+        """Drop every open instruction (each is ``cancelled``); ids go on from where they were."""
+        cancelled = self.instructions.cancel_open()
+        self._instruction_events += [("cancelled", i) for i in cancelled]
+        self._notes += [f"instruction {i} cancelled" for i in cancelled]
 
     def handle(self, user_input: PatrolEvent | Instruction | Button | str, reason: str = "") -> Transition:
         """Apply an operator or safety input: an event, an instruction, or a button."""
@@ -120,6 +133,7 @@ class PatrolController:
                 ident, replaced = self.instructions.add(user_input)
                 self._notes.append(f"instruction {ident} queued: {user_input.describe()}")
                 self._notes += [f"instruction {i} {what}" for what, i in replaced]
+                self._instruction_events += [("queued", ident), *replaced]
             else:
                 self._notes.append(result.note)
             return result
@@ -170,6 +184,7 @@ class PatrolController:
         cands = tuple(candidates(mixture, cfg.candidate_threshold, cfg.grid_points))
         guidance = self.instructions.update(telemetry, [c.direction for c in cands])
         self._notes += [f"instruction {i} {what}" for what, i in guidance.events]
+        self._instruction_events += guidance.events
         chosen = choose_candidate(cands, guidance.desired_direction)
         factor = 1.0
         if guidance.in_map_zone and guidance.desired_direction is not None:

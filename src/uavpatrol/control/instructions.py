@@ -149,7 +149,7 @@ class _Progress:
 
     id: int
     instruction: Instruction
-    status: str = "pending"  # pending -> active -> done | missed | replaced
+    status: str = "pending"  # pending -> active -> done | missed | replaced; or cancelled
     desired_yaw_rad: float | None = None
     skips_left: int = 0
     junction_frames: int = 0
@@ -193,6 +193,21 @@ class InstructionQueue:
 
     def status(self, instruction_id: int) -> str:
         return next(i.status for i in self._items if i.id == instruction_id)
+
+    def instruction(self, instruction_id: int) -> Instruction:
+        """The instruction queued under ``instruction_id``; KeyError if none was."""
+        for item in self._items:
+            if item.id == instruction_id:
+                return item.instruction
+        raise KeyError(f"no instruction {instruction_id} was queued")
+
+    def cancel_open(self) -> list[int]:
+        """Cancel every pending or active instruction; returns their ids."""
+        cancelled = [item.id for item in self._items if item.status in ("pending", "active")]
+        for item in self._items:
+            if item.id in cancelled:
+                item.status = "cancelled"
+        return cancelled
 
     def summary(self) -> dict[str, int]:
         """How many instructions ended in each status."""

@@ -69,11 +69,13 @@ def draw_prediction(
     threshold: float = 0.3,
     label_direction: float | None = None,
     label_translation: float | None = None,
+    straightest_if_none: bool = True,
 ) -> np.ndarray:
     """A copy of ``image_bgr`` (H x W x 3, uint8) with the prediction drawn on it.
 
-    ``chosen_direction`` defaults to the candidate closest to straight; with no candidate
-    above ``threshold`` and no ``chosen_direction`` no line is drawn. ``translation`` None
+    ``chosen_direction`` defaults to the candidate closest to straight (unless
+    ``straightest_if_none`` is false: a flight's controller that chose nothing); with no
+    candidate above ``threshold`` and no ``chosen_direction`` no line is drawn. ``translation`` None
     (a model without a translation head) draws no cyan marks; NaN labels are skipped.
     Raises ValueError for an image that is not H x W x 3 uint8.
     """
@@ -93,7 +95,7 @@ def draw_prediction(
     cands = candidates(mixture, threshold)
     for cand in cands:
         cv2.line(out, start, point_along(origin, cand.direction, r_max), GREEN, LINE_THICKNESS_PX, cv2.LINE_8)
-    if chosen_direction is None and cands:
+    if chosen_direction is None and cands and straightest_if_none:
         chosen_direction = straightest(cands).direction
     if chosen_direction is not None:
         cv2.line(out, start, point_along(origin, chosen_direction, r_max), YELLOW, LINE_THICKNESS_PX, cv2.LINE_8)

@@ -1,10 +1,12 @@
 """The replayable flight log: JSON lines, one runtime message per line after a header.
 
-Line 1 is the header ``{"log": "uavpatrol-flight", "version": 1, "link", "controller",
+Line 1 is the header ``{"log": "uavpatrol-flight", "version": 2, "link", "controller",
 "watchdog", "telemetry_period_s", "home_m", "instructions"}``: what
 :mod:`uavpatrol.runtime.replay` needs to rebuild the same :class:`~uavpatrol.runtime.pilot.Pilot`.
 Every following line is one message of :mod:`uavpatrol.runtime.messages` in the order the
-loop published it (per tick: operator, frame, prediction, telemetry, fault, command).
+loop published it (per tick: operator, frame, prediction, telemetry, fault, instruction,
+command). The log's version is the messages' (:data:`~uavpatrol.runtime.messages.MESSAGES_VERSION`);
+logs of every older version read, since old messages still decode.
 Camera previews are kept at most once per :data:`LOG_PREVIEW_PERIOD_S` (a flight with a
 station attached has one on every frame, for the page's 10 fps view; the log keeps the 2 per
 second of the loop's default, to look at: replay never reads them).
@@ -19,10 +21,11 @@ from pathlib import Path
 
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import ensure_writable_parent
-from uavpatrol.runtime.messages import FrameInfo, Message, MessageError, decode_message
+from uavpatrol.runtime.messages import MESSAGES_VERSION, FrameInfo, Message, MessageError, decode_message
 
 LOG_FORMAT = "uavpatrol-flight"
-LOG_VERSION = 1
+LOG_VERSION = MESSAGES_VERSION
+READABLE_VERSIONS = tuple(range(1, LOG_VERSION + 1))
 FLUSH_EVERY = 20
 """Lines between flushes: a crash loses at most about one second of a 10 Hz flight."""
 LOG_PREVIEW_PERIOD_S = 0.45
@@ -78,8 +81,10 @@ def read_flight_log(path) -> tuple[dict, list[Message]]:
         header = json.loads(lines[0])
     except json.JSONDecodeError as exc:
         raise UserError(f"{path}:1 is not a flight-log header ({exc})") from exc
-    if not isinstance(header, dict) or header.get("log") != LOG_FORMAT or header.get("version") != LOG_VERSION:
-        raise UserError(f"{path} is not a version-{LOG_VERSION} uavpatrol flight log")
+    version = header.get("version") if isinstance(header, dict) else None
+    if version not in READABLE_VERSIONS or type(version) is not int or header.get("log") != LOG_FORMAT:
+        raise UserError(f"{path} is not a uavpatrol flight log of version "
+                        f"{', '.join(map(str, READABLE_VERSIONS))}; give one a `uavpatrol fly --log` run wrote")
     messages = []
     for number, line in enumerate(lines[1:], start=2):
         try:

@@ -1,16 +1,16 @@
 """The fixed-rate runtime loop: frames -> policy -> pilot (watchdog + controller) -> link.
 
-Timing: a tick runs as soon as a new camera frame arrives (at least 0.75 periods after the
-X
-one period (100 ms), or at the moment the latest frame turns stale (300 ms), whichever is
-first; so the command answers a frame within milliseconds and the hold for a stale frame
-is sent as soon as it is due. Each tick:
+Timing: a tick runs as soon as a new camera frame arrives (at least half a period after the
+previous frame's tick), one period (100 ms) after the previous tick, or at the moment the
+latest frame turns stale (300 ms), whichever is first; so the command answers a frame
+within milliseconds and the hold for a stale frame is sent as soon as it is due. Each tick:
 
 1. takes operator messages (the station) and the link's events (refused input, lost link);
 2. for a new frame: runs the policy on it (``FrameInfo`` + ``PredictionInfo`` messages);
 3. asks the :class:`~uavpatrol.runtime.pilot.Pilot` for the command, sends it to the link
-   (or hands the drone to its return / landing), and publishes ``Telemetry``, ``Fault`` and
-   ``Command`` messages to the bus (the station, the flight log).
+   (or hands the drone to its return / landing), and publishes ``Telemetry``, ``Fault``,
+   ``InstructionProgress`` and ``Command`` messages to the bus (the station, the flight log);
+   once a second a ``Status`` names the instruction steering the patrol.
 
 The operator stop works even when a tick is stuck: the bus runs the loop's stop handler in
 the station's thread, which holds the drone through the link at once; a tick that was in
@@ -154,6 +154,8 @@ class RuntimeLoop:
         result = self.pilot.tick(now, telemetry_msg, None if self._frame is None else self._frame.capture_time_s,
                                  -1 if self._frame is None else self._frame.index, self._prediction, operator)
         self._publish_faults(now, result.faults)
+        for progress in result.instructions:
+            self.bus.publish(progress)
         command = result.command
         with self._send_lock:
             if self._stop_requested.is_set() and not any(m.action == "stop" for m in operator):
@@ -177,7 +179,7 @@ class RuntimeLoop:
             self._last_status_s = now
             self.bus.publish(Status(time_s=now, state=self.pilot.state,
                                     controller_state=self.pilot.controller.state.value,
-                                    link=self.link.name, ticks=self._ticks,
+                                    instruction=self.pilot.instruction, link=self.link.name, ticks=self._ticks,
                                     max_overrun_ms=self._max_overrun_s * 1e3,
                                     message="" if result.step is None else result.step.mode[:2000]))
             self._max_overrun_s = 0.0

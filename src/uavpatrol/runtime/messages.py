@@ -19,11 +19,19 @@ kind           rate [Hz]  direction     content
 telemetry      10         out           pose, GPS, attitude, velocities, battery, mode, link
 frame          10         out           capture time, size, age; JPEG preview every 5th frame
 prediction     10         out           mixture (weights, means, sigma), translation, latency
-command        10         out           body velocity + yaw rate sent to the link, its source
+command        10         out           body velocity + yaw rate sent to the link, its source,
+                                        the direction the controller chose, the instruction
 status         1          out           loop / controller state, instruction, tick statistics
+instruction    event      out           an instruction queued, active, done, missed, replaced
+                                        or cancelled: its id and label
 fault          event      out           a failsafe or a refused input: kind, severity, detail
 operator       event      in            stop / resume / return / land / instruction from station
 =============  =========  ============  =======================================================
+
+Versions (:data:`MESSAGES_VERSION`, written in the flight log's header): 1 had no
+``instruction`` message and no ``chosen_direction`` / ``instruction_id`` in ``command``;
+version 2 added them as optional fields (None when absent), so a version-1 message still
+decodes, to the same values it had.
 """
 
 from __future__ import annotations
@@ -33,6 +41,8 @@ import math
 from dataclasses import MISSING, asdict, dataclass, fields
 from typing import ClassVar
 
+MESSAGES_VERSION = 2
+"""Version of this table (see the module docstring); every older version still decodes."""
 MAX_MESSAGE_BYTES = 1_000_000
 """Largest encoded message accepted by :func:`decode_message` (a JPEG preview fits)."""
 
@@ -55,6 +65,10 @@ FAULT_KINDS = (
 )
 SEVERITIES = ("info", "warning", "fault")
 OPERATOR_ACTIONS = ("stop", "resume", "return", "land", "instruction")
+INSTRUCTION_STATUSES = ("queued", "active", "done", "missed", "replaced", "cancelled")
+"""What became of an instruction: taken into the controller's queue; steering (its zone
+reached, or at once for a turn at the next crossing); carried out; its zone left without
+carrying it out; replaced by a newer turn at the next crossing; cleared by the operator."""
 
 
 class MessageError(ValueError):
@@ -74,6 +88,10 @@ def _number(name: str, value, lo: float = -math.inf, hi: float = math.inf) -> fl
 
 def _optional_number(name: str, value, lo: float = -math.inf, hi: float = math.inf) -> float | None:
     return None if value is None else _number(name, value, lo, hi)
+
+
+def _optional_integer(name: str, value, lo: int = 0, hi: int = 2**53) -> int | None:
+    return None if value is None else _integer(name, value, lo, hi)
 
 
 def _integer(name: str, value, lo: int = 0, hi: int = 2**53) -> int:
@@ -296,7 +314,13 @@ class Command(_Message):
     """The body-frame command the loop sent: ``forward_mps``, ``right_mps`` [m/s],
     ``yaw_rate_rps`` [rad/s, + = left], ``up_mps`` [m/s, + = up]; ``source`` one of
     :data:`COMMAND_SOURCES`; ``frame_index`` the frame it answers (-1: none); ``sent`` false
-    when an operator stop overtook it (the decision is logged, the drone held instead)."""
+    when an operator stop overtook it (the decision is logged, the drone held instead).
+
+    Since version 2: ``chosen_direction`` in [-1, 1] (+ = left) is the candidate the
+    controller steered for (None: no candidate, or the controller did not decide: a hold,
+    the stop, a return); ``instruction_id`` the runtime id of the instruction that chose
+    it (None: the straightest candidate, no instruction).
+    """
 
     kind: ClassVar[str] = "command"
     rate_hz: ClassVar[float | None] = 10.0
@@ -309,6 +333,8 @@ class Command(_Message):
     frame_index: int = -1
     up_mps: float = 0.0
     sent: bool = True
+    chosen_direction: float | None = None
+    instruction_id: int | None = None
 
     def __post_init__(self):
         _floats_as_float(self)
@@ -320,13 +346,16 @@ class Command(_Message):
         _text("source", self.source, COMMAND_SOURCES)
         _integer("frame_index", self.frame_index, -1)
         _flag("sent", self.sent)
+        _optional_number("chosen_direction", self.chosen_direction, -1.0, 1.0)
+        _optional_integer("instruction_id", self.instruction_id, 1)
 
 
 @dataclass(frozen=True)
 class Status(_Message):
     """Once a second: the loop's ``state`` (e.g. ``flying``, ``holding``, ``returning``,
-    ``landing``, ``stopped``), the controller's state, the active instruction (None
-    when none), the tick count and the worst tick overrun [ms] of the last second."""
+    ``landing``, ``stopped``), the controller's state, the label of the instruction
+    steering the patrol (None when none), the tick count and the worst tick overrun [ms]
+    of the last second."""
 
     kind: ClassVar[str] = "status"
     rate_hz: ClassVar[float | None] = 1.0
@@ -351,6 +380,29 @@ class Status(_Message):
         _integer("ticks", self.ticks)
         _number("max_overrun_ms", self.max_overrun_ms, 0.0)
         _text("message", self.message)
+
+
+@dataclass(frozen=True)
+class InstructionProgress(_Message):
+    """What became of one instruction, when it happens (since version 2): ``status`` one
+    of :data:`INSTRUCTION_STATUSES`; ``instruction_id`` the runtime's id (1, 2, ... in the
+    order the instructions were queued, never reused in a flight); ``label`` the
+    instruction's label (the station's ``#ID KIND``) or, without one, its description."""
+
+    kind: ClassVar[str] = "instruction"
+    rate_hz: ClassVar[float | None] = None
+
+    time_s: float
+    instruction_id: int
+    status: str
+    label: str = ""
+
+    def __post_init__(self):
+        _floats_as_float(self)
+        _number("time_s", self.time_s, 0.0)
+        _integer("instruction_id", self.instruction_id, 1)
+        _text("status", self.status, INSTRUCTION_STATUSES)
+        _text("label", self.label, max_len=200)
 
 
 @dataclass(frozen=True)
@@ -396,11 +448,12 @@ class Operator(_Message):
 
 
 MESSAGE_TYPES: dict[str, type[_Message]] = {
-    cls.kind: cls for cls in (Telemetry, FrameInfo, PredictionInfo, Command, Status, Fault, Operator)
+    cls.kind: cls for cls in (Telemetry, FrameInfo, PredictionInfo, Command, Status, InstructionProgress, Fault,
+                              Operator)
 }
 """kind -> message class; each class carries its ``rate_hz`` (None = on event)."""
 
-Message = Telemetry | FrameInfo | PredictionInfo | Command | Status | Fault | Operator
+Message = Telemetry | FrameInfo | PredictionInfo | Command | Status | InstructionProgress | Fault | Operator
 
 
 def decode_message(text: str | bytes) -> Message:

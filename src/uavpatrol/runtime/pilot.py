@@ -10,6 +10,11 @@ state), the watchdog's failsafe (``return`` / ``land`` after a long silence), th
 watchdog's ``hold`` (stale frame, silent link), then the controller (patrolling,
 returning home on low battery / geofence, idle). Every command passes the controller's
 :func:`~uavpatrol.control.safety.clip_command` last.
+
+Besides the command, a tick reports what the controller decided: the direction it chose
+and the instruction that chose it (on the ``command`` message), what became of each
+instruction (``instruction`` messages), and the label of the instruction steering now
+(:attr:`Pilot.instruction`, for the ``status`` message).
 """
 
 from __future__ import annotations
@@ -21,11 +26,11 @@ from uavpatrol.control import safety
 from uavpatrol.control.command import HOLD, Telemetry as ControlTelemetry
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.controller import ControlStep, PatrolController
-from uavpatrol.control.instructions import Instruction, InstructionQueue, instruction_from_dict
+from uavpatrol.control.instructions import Instruction, instruction_from_dict
 from uavpatrol.control.state_machine import PatrolEvent, PatrolState
 from uavpatrol.models.decode import Prediction
 from uavpatrol.models.mixture import Mixture
-from uavpatrol.runtime.messages import Command, Operator, PredictionInfo, Telemetry
+from uavpatrol.runtime.messages import Command, InstructionProgress, Operator, PredictionInfo, Telemetry
 from uavpatrol.runtime.watchdog import Watchdog, WatchdogConfig
 
 
@@ -38,6 +43,8 @@ class TickResult:
     """``return`` or ``land`` when the drone must be handed to its autopilot now, else None."""
     step: ControlStep | None
     """The controller's decision (None while the operator stop or the watchdog overrides it)."""
+    instructions: tuple[InstructionProgress, ...] = ()
+    """What became of instructions this tick (queued by operator messages, or advanced)."""
 
 
 def prediction_from_info(info: PredictionInfo) -> Prediction:
@@ -54,6 +61,8 @@ class Pilot:
         self.watchdog = Watchdog(watchdog_config, telemetry_period_s)
         self.stopped = False
         self.started = False
+        self.instruction: str | None = None
+        """Label of the instruction steering at the controller's last decision (None: none)."""
         for instruction in instructions:
             self.controller.handle(instruction)
 
@@ -80,7 +89,7 @@ class Pilot:
         if action == "land":
             return (("failsafe_land", "info", "operator asked to land"),)
         if message.instruction is None:
-            self.controller.instructions = InstructionQueue(self.controller.config)
+            self.controller.clear_instructions()
             return ()
         try:
             entry = json.loads(message.instruction)
@@ -138,7 +147,22 @@ class Pilot:
             else:
                 source = "idle"
         command = safety.clip_command(command, self.controller.config)
+        chosen = None if step is None or step.chosen is None else float(step.chosen.direction)
+        if step is not None:
+            self.instruction = None if step.instruction_id is None else self._label(step.instruction_id)
         message = Command(time_s=now_s, forward_mps=command.forward_mps, right_mps=command.right_mps,
                           yaw_rate_rps=command.yaw_rate_rps, source=source,
-                          frame_index=-1 if prediction is None else prediction.frame_index)
-        return TickResult(message, tuple(faults), link_action, step)
+                          frame_index=-1 if prediction is None else prediction.frame_index,
+                          chosen_direction=chosen, instruction_id=None if step is None else step.instruction_id)
+        progress = tuple(InstructionProgress(time_s=now_s, instruction_id=ident, status=_STATUS[what],
+                                             label=self._label(ident))
+                         for what, ident in self.controller.take_instruction_events())
+        return TickResult(message, tuple(faults), link_action, step, progress)
+
+    def _label(self, instruction_id: int) -> str:
+        return self.controller.instructions.instruction(instruction_id).describe()[:200]
+
+
+_STATUS = {"queued": "queued", "activated": "active", "done": "done", "missed": "missed", "replaced": "replaced",
+           "cancelled": "cancelled"}
+"""Controller event -> :data:`uavpatrol.runtime.messages.INSTRUCTION_STATUSES`."""

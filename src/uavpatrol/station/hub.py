@@ -7,6 +7,8 @@ One :class:`Hub` per station, living on the server's asyncio loop:
   :class:`~uavpatrol.station.state.FlightState` folds it in and the result is broadcast.
   Camera previews are drawn with the Fig. 6 overlay in a worker thread (latest frame
   only: when drawing falls behind, older frames are skipped) and sent as binary messages.
+  What became of each instruction (``instruction`` messages) goes to the mission, whose
+  map markers turn active, done or missed.
 - pages -> runtime: every page message is validated by
   :func:`~uavpatrol.station.protocol.parse_client_message` and handed to the
   :class:`~uavpatrol.station.session.Mission` (instructions, buttons, phrases, patrols).
@@ -23,7 +25,7 @@ import threading
 
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
-from uavpatrol.runtime.messages import FrameInfo, PredictionInfo
+from uavpatrol.runtime.messages import Command, FrameInfo, InstructionProgress, PredictionInfo
 from uavpatrol.station import auth
 from uavpatrol.station.frames import FrameComposer
 from uavpatrol.station.protocol import (
@@ -129,7 +131,11 @@ class Hub:
             self.frames.add_frame(message.index, message.time_s, jpeg)
         elif isinstance(message, PredictionInfo):
             self.frames.add_prediction(self.flight.prediction)
+        elif isinstance(message, Command):
+            self.frames.add_command(message.frame_index, message.chosen_direction)
         else:
+            if isinstance(message, InstructionProgress):
+                self.mission.instruction_progress(message.label, message.status)
             return
         self._compose_frame_soon()
 

@@ -10,7 +10,9 @@ or a simulated patrol the page starts and stops (a ``patrol_starter``, see
 
 Map instructions on the page have ids of their own (1, 2, ...); each is sent to the
 runtime as the JSON of :meth:`uavpatrol.control.instructions.Instruction.to_dict` with
-the label ``#ID KIND``, so the runtime's status names the station's instruction.
+the label ``#ID KIND``, so the runtime's status and its ``instruction`` messages
+(:class:`~uavpatrol.runtime.messages.InstructionProgress`) name the station's instruction:
+:meth:`Mission.instruction_progress` turns its marker active, done or missed.
 Moving or deleting one during a flight re-sends the whole set (the runtime's queue is
 cleared first): an instruction already carried out is not sent again.
 """
@@ -173,8 +175,7 @@ class Mission:
                 return False, "a patrol is already running; stop it first"
             try:
                 patrol = self.patrol_starter(world=msg["world"], model=msg["model"], altitude_m=msg["altitude_m"],
-                                             instructions=[i.instruction() for i in self._instructions.values()],
-                                             report=self.mark)
+                                             instructions=[i.instruction() for i in self._instructions.values()])
             except (ValueError, UserError) as exc:
                 return False, f"could not start the patrol: {exc}"
             except Exception as exc:  # noqa: BLE001 - the page must hear why; the traceback goes to the log
@@ -201,8 +202,21 @@ class Mission:
         return True, "patrol stopped"
 
     # ---- runtime side --------------------------------------------------------------------
+    def instruction_progress(self, label: str, status: str) -> None:
+        """What the runtime reports of the instruction labelled ``label`` (a runtime
+        ``instruction`` message's status); labels of no marker here (buttons, phrases, a
+        flight's own instructions) are ignored, and so are ``queued`` and ``cancelled`` (a
+        re-sent set is cancelled, then queued again: the marker keeps its status)."""
+        status = RUNTIME_STATUS.get(status)
+        if status is None:
+            return
+        with self._lock:
+            ids = [ins.id for ins in self._instructions.values() if ins.label == label]
+        for instruction_id in ids:
+            self.mark(instruction_id, status)
+
     def mark(self, instruction_id: int, status: str) -> None:
-        """Record what became of an instruction (from the runtime's reports)."""
+        """Record what became of the marker ``instruction_id`` (pending / active / done / missed)."""
         with self._lock:
             ins = self._instructions.get(instruction_id)
             if ins is None or ins.status == status:
@@ -233,4 +247,6 @@ class Mission:
 
 
 BUTTONS_TURN = ("left", "straight", "right")
+RUNTIME_STATUS = {"active": "active", "done": "done", "missed": "missed", "replaced": "missed"}
+"""Runtime instruction status -> marker status (``queued`` and ``cancelled`` change none)."""
 EVENT_BUTTONS = {PatrolEvent.STOP: "stop", PatrolEvent.RESUME: "resume", PatrolEvent.RETURN_HOME: "return_home"}

@@ -11,15 +11,12 @@ Models: ``oracle`` (:class:`~uavpatrol.control.oracle.OraclePolicy` at the repor
 perception from simulator truth) or a RUN folder / ``.pt`` / ``.onnx`` file through
 :class:`~uavpatrol.runtime.policy.ModelPolicy`.
 
-The runtime reports what became of each instruction in the controller's notes
-(``instruction N queued: LABEL``, ``instruction N activated|done|missed``); the
-:class:`ReportingPilot` reads them and tells the mission, so the page's markers turn
-active, done or missed.
+What became of each map instruction reaches the page like every other runtime message:
+the loop publishes ``instruction`` messages on the patrol's bus, which the hub follows.
 """
 
 from __future__ import annotations
 
-import re
 import threading
 from dataclasses import dataclass
 
@@ -33,37 +30,6 @@ from uavpatrol.station.launch import live_preview
 from uavpatrol.station.maps import MapView, map_from_world
 
 MAP_SIZE_PX = 2048
-_QUEUED = re.compile(r"^instruction (\d+) queued: #(\d+) ")
-_EVENT = re.compile(r"^instruction (\d+) (activated|done|missed|replaced)$")
-_STATUS_OF_EVENT = {"activated": "active", "done": "done", "missed": "missed", "replaced": "missed"}
-
-
-class ReportingPilot(Pilot):
-    """A :class:`Pilot` that reports the fate of the station's map instructions.
-
-    ``report(station_id, status)`` is called in the loop's thread for every change.
-    """
-
-    def __init__(self, *args, report, **kwargs):
-        self._report = report
-        self._station_id_of: dict[int, int] = {}
-        super().__init__(*args, **kwargs)
-
-    def tick(self, *args, **kwargs):
-        result = super().tick(*args, **kwargs)
-        if result.step is not None:
-            self.read_notes(result.step.notes)
-        return result
-
-    def read_notes(self, notes) -> None:
-        for note in notes:
-            queued = _QUEUED.match(note)
-            if queued:
-                self._station_id_of[int(queued.group(1))] = int(queued.group(2))
-                continue
-            event = _EVENT.match(note)
-            if event and int(event.group(1)) in self._station_id_of:
-                self._report(self._station_id_of[int(event.group(1))], _STATUS_OF_EVENT[event.group(2)])
 
 
 @dataclass
@@ -143,10 +109,9 @@ class SimulatedPatrols:
 
         return ModelPolicy(Predictor.load(model, intra_op_threads=1))
 
-    def start(self, world, model: str, altitude_m: float, instructions: list, report) -> SimulatedPatrol:
+    def start(self, world, model: str, altitude_m: float, instructions: list) -> SimulatedPatrol:
         """Fly ``model`` over ``world`` at ``altitude_m`` [m] with the mission's map
-        ``instructions``; ``report(station_id, status)`` hears what became of each.
-        ValueError (shown to the user) for an unknown world or model."""
+        ``instructions``. ValueError (shown to the user) for an unknown world or model."""
         from uavpatrol.link.sim import SimLink
         from uavpatrol.sim.env import EnvConfig, PatrolEnv
         from uavpatrol.sim.server import ServeConfig, SimServer
@@ -172,8 +137,8 @@ class SimulatedPatrols:
             raise
         bus = MessageBus()
         home_m = (float(env.state.x_m), float(env.state.y_m))
-        pilot = ReportingPilot(ControllerConfig(), WatchdogConfig(), telemetry_period_s=link.expected_telemetry_period_s,
-                               home_m=home_m, instructions=list(instructions), report=report)
+        pilot = Pilot(ControllerConfig(), WatchdogConfig(), telemetry_period_s=link.expected_telemetry_period_s,
+                      home_m=home_m, instructions=list(instructions))
         loop = RuntimeLoop(link, policy, pilot, bus, live_preview(LoopConfig()))
         thread = threading.Thread(target=loop.run, name="simulated-patrol", daemon=True)
         thread.start()

@@ -10,9 +10,10 @@ Derived numbers, all computed here from the message stream:
   answers that frame (frame arrival on the link -> command sent);
 - link health: ``ok`` while ``telemetry.link_age_s`` < :data:`LINK_LATE_S`, ``late`` below
   :data:`LINK_LOST_S`, ``lost`` beyond, ``none`` before any telemetry;
-- chosen direction: the controller's default choice, the candidate closest to straight at
-  the flight threshold (:data:`FLIGHT_THRESHOLD`), or the heaviest mean when no run
-  exceeds it.
+- chosen direction: what the runtime's controller steered for, from the first command
+  answering the prediction's frame (``command.chosen_direction``: the candidate an
+  instruction picked, else the straightest; None while it chose nothing, e.g. holding).
+  The chart's direction series is that choice, one point per frame.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import math
 
 import numpy as np
 
-from uavpatrol.models.mixture import Mixture, candidates, straightest
+from uavpatrol.models.mixture import Mixture, candidates
 from uavpatrol.runtime.messages import Command, Fault, FrameInfo, PredictionInfo, Status, Telemetry
 
 RATE_WINDOW_S = 2.0
@@ -35,14 +36,6 @@ a 30-minute flight at 10 Hz (18,000 points) comes back whole."""
 HISTORY_POINTS = 600
 """Chart history kept for a resync: 60 s at 10 Hz."""
 WARNINGS_KEPT = 50
-
-
-def chosen_direction(mixture: Mixture) -> float:
-    """The controller's default choice in [-1, 1] (see module docstring)."""
-    best = straightest(candidates(mixture, FLIGHT_THRESHOLD))
-    if best is not None:
-        return best.direction
-    return float(mixture.means[int(np.argmax(mixture.weights))])
 
 
 class Track:
@@ -92,6 +85,7 @@ class FlightState:
         self._frame_times: collections.deque = collections.deque()
         self._capture_time_by_index: dict[int, float] = {}
         self.control_latency_ms: float | None = None
+        self._charted_frame = -1
         self.scores: collections.deque = collections.deque(maxlen=HISTORY_POINTS)
         self.scores_seen = 0
         self._score_sums = [0.0, 0.0]
@@ -122,15 +116,13 @@ class FlightState:
             return None
         if isinstance(message, PredictionInfo):
             mixture = Mixture(np.array(message.weights), np.array(message.means), message.sigma)
-            direction = chosen_direction(mixture)
             self.prediction = {
                 "time_s": message.time_s, "frame_index": message.frame_index,
                 "weights": list(message.weights), "means": list(message.means), "sigma": message.sigma,
-                "translation": message.translation, "direction": direction,
+                "translation": message.translation, "direction": None,
                 "candidates": [c.direction for c in candidates(mixture, FLIGHT_THRESHOLD)],
                 "latency_ms": message.latency_ms,
             }
-            self.history.append([round(message.time_s, 2), round(direction, 4), round(message.translation, 4)])
             return {"type": "prediction", **self.prediction}
         if isinstance(message, Command):
             self.command = message
@@ -138,7 +130,7 @@ class FlightState:
             capture = self._capture_time_by_index.pop(message.frame_index, None)
             if capture is not None:
                 self.control_latency_ms = max(0.0, (message.time_s - capture) * 1000.0)
-            return {"type": "command", **self.command_view()}
+            return {"type": "command", **self.command_view(), "chart": self._chart(message)}
         if isinstance(message, Status):
             self.status = message
             return {"type": "status", **self.status_view()}
@@ -148,6 +140,20 @@ class FlightState:
             self.warnings.append(warning)
             return {"type": "warning", **warning}
         return None
+
+    def _chart(self, command: Command) -> list[float] | None:
+        """The chart point [time_s, chosen direction, translation] of the first command that
+        answers the latest prediction's frame, when the controller chose a direction."""
+        p = self.prediction
+        if p is None or command.frame_index != p["frame_index"] or command.frame_index == self._charted_frame:
+            return None
+        self._charted_frame = command.frame_index
+        p["direction"] = command.chosen_direction
+        if command.chosen_direction is None:
+            return None
+        point = [round(p["time_s"], 2), round(command.chosen_direction, 4), round(p["translation"], 4)]
+        self.history.append(point)
+        return point
 
     def _on_frame(self, frame: FrameInfo) -> None:
         self._frame_times.append(frame.time_s)
@@ -188,7 +194,8 @@ class FlightState:
         c = self.command
         return {"time_s": c.time_s, "forward_mps": c.forward_mps, "right_mps": c.right_mps,
                 "yaw_rate_rps": c.yaw_rate_rps, "up_mps": c.up_mps, "source": c.source,
-                "frame_index": c.frame_index}
+                "frame_index": c.frame_index, "chosen_direction": c.chosen_direction,
+                "instruction_id": c.instruction_id}
 
     def status_view(self) -> dict:
         s = self.status

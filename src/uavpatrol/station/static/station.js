@@ -466,7 +466,7 @@ const handlers = {
     renderInstructionList();
     handlers.session(m.session || {});
     if (m.telemetry) handlers.telemetry(m.telemetry, true); else station.state.telemetry = null;
-    if (m.prediction) handlers.prediction(m.prediction, true);
+    if (m.prediction) handlers.prediction(m.prediction);
     if (m.command) handlers.command(m.command);
     if (m.status) handlers.status(m.status);
     if (m.map) loadMap(m.map);
@@ -493,16 +493,17 @@ const handlers = {
       (m.link === "ok" ? "" : ` (${m.link_age_s.toFixed(1)} s)`));
     if (m.mode) setPill("mode", "", `mode: ${m.mode}`);
   },
-  prediction(m, fromSnapshot) {
+  prediction(m) {
     station.state.prediction = m;
-    if (!fromSnapshot) {
-      station.history.push([m.time_s, m.direction, m.translation]);
-      while (station.history.length > 1 && station.history[0][0] < m.time_s - CHART_SECONDS) station.history.shift();
-    }
     dirty.charts = true;
   },
   command(m) {
     station.state.command = m;
+    if (m.chart) {   // the direction the controller chose for the latest prediction
+      station.history.push(m.chart);
+      while (station.history.length > 1 && station.history[0][0] < m.chart[0] - CHART_SECONDS) station.history.shift();
+      dirty.charts = true;
+    }
     $("command").textContent = `command (${m.source}): forward ${m.forward_mps.toFixed(1)} m/s, ` +
       `right ${m.right_mps.toFixed(1)} m/s, yaw rate ${(m.yaw_rate_rps * 180 / Math.PI).toFixed(0)} deg/s`;
   },
