@@ -63,8 +63,9 @@ def open_link(spec: str, video_url: str | None = None, dji_telemetry_port: int =
     raise UserError(f"--link {spec!r} not understood; use one of {LINK_FORMS}")
 
 
-def load_policy(model: str, world=None):
-    """``oracle`` (simulator truth at the reported pose; needs ``world``) or a model file."""
+def load_policy(model: str, world=None, intra_op_threads: int | None = None):
+    """``oracle`` (:mod:`uavpatrol.control.oracle`'s perception at the reported pose; needs
+    ``world``) or a model file (``intra_op_threads``: ONNX Runtime's, None = its default)."""
     from uavpatrol.runtime.policy import ModelPolicy, TelemetryOraclePolicy
 
     if model == "oracle":
@@ -75,7 +76,7 @@ def load_policy(model: str, world=None):
         return TelemetryOraclePolicy(OraclePolicy(world.roads))
     from uavpatrol.models.predictor import Predictor
 
-    return ModelPolicy(Predictor.load(model))
+    return ModelPolicy(Predictor.load(model, intra_op_threads=intra_op_threads))
 
 
 def load_instructions(path) -> list[Instruction]:

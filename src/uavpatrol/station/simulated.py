@@ -7,8 +7,9 @@ A patrol flies exactly the code path of ``uavpatrol fly --link sim``: the simula
 background thread, publishing to a fresh :class:`~uavpatrol.runtime.bus.MessageBus` the hub
 follows. The loop sends a camera preview with every frame (the page's >= 10 fps view).
 
-Models: ``oracle`` (:class:`~uavpatrol.control.oracle.OraclePolicy` at the reported pose,
-perception from simulator truth) or a RUN folder / ``.pt`` / ``.onnx`` file through
+Models (:func:`uavpatrol.runtime.flight.load_policy`): ``oracle``
+(:class:`~uavpatrol.control.oracle.OraclePolicy` at the reported pose, perception from
+simulator truth) or a RUN folder / ``.pt`` / ``.onnx`` file through
 :class:`~uavpatrol.runtime.policy.ModelPolicy`.
 
 What became of each map instruction reaches the page like every other runtime message:
@@ -96,18 +97,13 @@ class SimulatedPatrols:
             return self._maps[spec]
 
     def policy(self, model: str, world):
-        """The policy named ``model`` (ValueError if this station does not offer it)."""
-        from uavpatrol.runtime.policy import ModelPolicy, TelemetryOraclePolicy
+        """The policy named ``model``, as ``uavpatrol fly`` loads it (one ONNX thread: the
+        station shares the machine). ValueError if this station does not offer it."""
+        from uavpatrol.runtime.flight import load_policy
 
         if model not in self.models:
             raise ValueError(f"model {model!r} is not offered by this station; choose one of {', '.join(self.models)}")
-        if model == "oracle":
-            from uavpatrol.control.oracle import OraclePolicy
-
-            return TelemetryOraclePolicy(OraclePolicy(world.roads))
-        from uavpatrol.models.predictor import Predictor
-
-        return ModelPolicy(Predictor.load(model, intra_op_threads=1))
+        return load_policy(model, world, intra_op_threads=1)
 
     def start(self, world, model: str, altitude_m: float, instructions: list) -> SimulatedPatrol:
         """Fly ``model`` over ``world`` at ``altitude_m`` [m] with the mission's map
