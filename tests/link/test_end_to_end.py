@@ -4,7 +4,7 @@ import socket
 
 import pytest
 
-from uavpatrol.link.dji_app import DjiAppEndpoint
+from uavpatrol.link.djiapp_vehicle import DjiAppEndpoint
 from uavpatrol.link.djiapp import DjiAppLink
 from uavpatrol.link.geo import GeoOrigin
 from uavpatrol.link.mavlink import MavlinkLink

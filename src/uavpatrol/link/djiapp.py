@@ -1,4 +1,5 @@
-"""DJI link: the authors' Android-app protocol (:mod:`uavpatrol.link.djiproto`), station side.
+"""DJI link: the authors' Android-app protocol (:mod:`uavpatrol.link.djiproto`), station side
+(the app's side, as the simulator plays it: :mod:`uavpatrol.link.djiapp_vehicle`).
 
 ``djiapp:HOST:PORT`` connects to the app's command server at HOST:PORT (6665) and listens
 on ``telemetry_port`` (6666) for the app's own connection carrying its telemetry. A

@@ -1,4 +1,4 @@
-"""The autopilot side of MAVLink: makes a :class:`~uavpatrol.link.drone_side.Vehicle` look
+"""The autopilot side of MAVLink: makes a :class:`~uavpatrol.link.vehicle.Vehicle` look
 like a PX4 (or ArduPilot) SITL to any ground station or offboard program.
 
 Like PX4 SITL it sends from its own UDP port to the offboard port (``udpout`` to
@@ -24,7 +24,7 @@ import time
 
 from uavpatrol.geometry.conventions import body_to_world_velocity
 from uavpatrol.link import mavproto as mp
-from uavpatrol.link.drone_side import DroneSnapshot, Vehicle
+from uavpatrol.link.vehicle import DroneSnapshot, Vehicle
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set before the import)

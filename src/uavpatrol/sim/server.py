@@ -3,11 +3,11 @@
 One simulated drone (:class:`SimVehicle` over :class:`uavpatrol.sim.env.PatrolEnv`),
 stepped in real time at ``rate_hz``, with up to four endpoints on loopback or a network:
 
-- our sim protocol on TCP ``sim_port`` (:mod:`uavpatrol.link.simproto`): JPEG frames and
+- our sim protocol on TCP ``sim_port`` (:mod:`uavpatrol.link.sim_vehicle`): JPEG frames and
   telemetry out, commands in (``uavpatrol fly --link sim:HOST:PORT``);
 - MAVLink like a PX4 / ArduPilot SITL (:mod:`uavpatrol.link.mav_vehicle`), sending to
   ``mavlink`` (default udpout 127.0.0.1:14540: ``uavpatrol fly --link mavlink:udp://127.0.0.1:14540``);
-- the DJI app (:mod:`uavpatrol.link.dji_app`) on ``dji_app_port`` (``--link djiapp:HOST:6665``);
+- the DJI app (:mod:`uavpatrol.link.djiapp_vehicle`) on ``dji_app_port`` (``--link djiapp:HOST:6665``);
 - the camera as MJPEG over HTTP on ``video_port`` (``http://HOST:PORT/video.mjpg``, which
   OpenCV / FFmpeg open: the ``--video`` of the MAVLink and DJI links).
 
@@ -31,10 +31,10 @@ import numpy as np
 
 from uavpatrol.geometry.conventions import wrap_angle_rad
 from uavpatrol.link import simproto
-from uavpatrol.link.drone_side import VEHICLE_MODES, DroneSnapshot
+from uavpatrol.link.vehicle import VEHICLE_MODES, DroneSnapshot
 from uavpatrol.link.geo import GeoOrigin
 from uavpatrol.link.mjpeg_server import MjpegServer
-from uavpatrol.link.sim_endpoint import SimProtocolServer
+from uavpatrol.link.sim_vehicle import SimProtocolServer
 from uavpatrol.patrol.scores import frame_scores
 
 TAKEOFF_CLIMB_MPS = 3.0
@@ -72,7 +72,7 @@ class ServeConfig:
 class SimVehicle:
     """The autopilot emulation: modes, setpoints and the command each env step gets.
 
-    Implements :class:`uavpatrol.link.drone_side.Vehicle`; thread-safe (every endpoint
+    Implements :class:`uavpatrol.link.vehicle.Vehicle`; thread-safe (every endpoint
     thread calls it). ``patrol_altitude_m`` is the env's altitude.
     """
 
@@ -223,7 +223,7 @@ class SimServer:
     def open(self) -> None:
         """Reset the env (the first reset of a world builds its ground tiles: seconds) and open
         every configured endpoint, so that clients can connect before :meth:`run` steps."""
-        from uavpatrol.link.dji_app import DjiAppEndpoint
+        from uavpatrol.link.djiapp_vehicle import DjiAppEndpoint
         from uavpatrol.link.mav_vehicle import MavlinkVehicleEndpoint
 
         observation, info = self.env.reset(seed=self.seed, start=self.start_pose)

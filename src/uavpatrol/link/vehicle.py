@@ -1,9 +1,15 @@
 """What a protocol's DRONE side needs from the vehicle it speaks for.
 
 The simulator server (:mod:`uavpatrol.sim.server`) is one vehicle with three protocol
-endpoints: our sim protocol, a MAVLink autopilot (:mod:`uavpatrol.link.mav_vehicle`) and
-the DJI app (:mod:`uavpatrol.link.dji_app`). Each endpoint reads :class:`DroneSnapshot` s
-and calls the :class:`Vehicle` methods; it never sees the simulator itself.
+endpoints: our sim protocol (:mod:`uavpatrol.link.sim_vehicle`), a MAVLink autopilot
+(:mod:`uavpatrol.link.mav_vehicle`) and the DJI app (:mod:`uavpatrol.link.djiapp_vehicle`).
+Each endpoint reads :class:`DroneSnapshot` s and calls the :class:`Vehicle` methods; it
+never sees the simulator itself.
+
+Names in :mod:`uavpatrol.link`: ``simproto`` / ``mavproto`` / ``djiproto`` are the
+protocols' pure codecs; ``sim`` / ``mavlink`` / ``djiapp`` their runtime (station) sides,
+each a :class:`~uavpatrol.link.base.DroneLink`; ``sim_vehicle`` / ``mav_vehicle`` /
+``djiapp_vehicle`` their drone sides, built on this module.
 
 Flight modes (:data:`VEHICLE_MODES`): ``idle`` on the ground disarmed, ``takeoff``,
 ``hold`` (hover), ``velocity`` (following body-velocity setpoints: PX4 OFFBOARD,

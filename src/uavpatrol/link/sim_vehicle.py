@@ -12,7 +12,7 @@ from __future__ import annotations
 import socket
 import threading
 
-from uavpatrol.link.drone_side import DroneSnapshot, Vehicle
+from uavpatrol.link.vehicle import DroneSnapshot, Vehicle
 from uavpatrol.link.framing import FramingError, PacketDecoder
 from uavpatrol.link import simproto as sp
 

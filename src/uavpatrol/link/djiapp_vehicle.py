@@ -1,4 +1,4 @@
-"""The app side of the DJI-app protocol: makes a :class:`~uavpatrol.link.drone_side.Vehicle`
+"""The app side of the DJI-app protocol: makes a :class:`~uavpatrol.link.vehicle.Vehicle`
 behave like the authors' Android app in front of a DJI aircraft.
 
 It listens on ``app_port`` (6665) for the station's mission messages; once a station has
@@ -18,7 +18,7 @@ import threading
 
 from uavpatrol.geometry.conventions import body_to_world_velocity
 from uavpatrol.link import djiproto as dj
-from uavpatrol.link.drone_side import Vehicle
+from uavpatrol.link.vehicle import Vehicle
 from uavpatrol.link.framing import FramingError, UtfFrameDecoder, decode_utf_body, encode_json_utf
 from uavpatrol.link.geo import GeoOrigin
 
