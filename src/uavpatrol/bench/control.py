@@ -15,7 +15,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 
 TARGET_P99_MS = 20.0
 
@@ -27,6 +26,8 @@ def add_arguments(group) -> None:
 
 
 def _percentiles(times_ms: list[float]) -> tuple[float, float]:
+    import numpy as np
+
     return float(np.percentile(times_ms, 50)), float(np.percentile(times_ms, 99))
 
 

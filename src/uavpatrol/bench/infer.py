@@ -14,7 +14,6 @@ import os
 import time
 from pathlib import Path
 
-import numpy as np
 
 TARGET_MS = 2.0
 
@@ -38,6 +37,7 @@ def _time_ms(fn, frames: int) -> tuple[float, float]:
 
 
 def run(args):
+    import numpy as np
     import torch
 
     from uavpatrol.bench import BenchResult

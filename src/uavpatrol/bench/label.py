@@ -16,9 +16,6 @@ from pathlib import Path
 
 from uavpatrol.bench import BenchResult
 from uavpatrol.errors import UserError
-from uavpatrol.labeling.evaluate import evaluate
-from uavpatrol.labeling.pipeline import LabelConfig, label_video
-from uavpatrol.labeling.truth import first_box, read_columns
 
 CASES = (("nadir", 0.0), ("oblique 45 deg", 45.0))
 
@@ -44,6 +41,10 @@ def _footage(cache: Path, world_seed: int, pitch_deg: float, frames: int) -> Pat
 
 
 def _measure(folder: Path, out: Path, method: str, max_frames: int | None) -> dict:
+    from uavpatrol.labeling.evaluate import evaluate
+    from uavpatrol.labeling.pipeline import LabelConfig, label_video
+    from uavpatrol.labeling.truth import first_box, read_columns
+
     summary = label_video(folder / "video.mp4", first_box(folder / "truth.csv"), out,
                           LabelConfig(method=method), max_frames=max_frames)
     try:

@@ -18,7 +18,6 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 
 TARGET_P99_MS = 30.0
 WARMUP_S = 1.0
@@ -70,6 +69,8 @@ def _fly(link, policy, world, seconds: float) -> dict:
         frames = [m for m in subscription.drain() if m.kind == "frame"]
     finally:
         link.disconnect()
+    import numpy as np
+
     keep = [lat for frame, lat in zip(frames, loop.latencies_s) if frame.time_s >= WARMUP_S]
     ms = np.array(keep) * 1e3
     return {"n": len(ms), "p50": float(np.percentile(ms, 50)), "p99": float(np.percentile(ms, 99)),

@@ -14,7 +14,6 @@ import time
 from pathlib import Path
 
 from uavpatrol.bench import BenchResult
-from uavpatrol.geometry.conventions import wrap_angle_rad
 
 FOOTAGE_TARGET_FPS = 20.0
 ENV_TARGET_STEPS_PER_S = 300.0
@@ -28,6 +27,8 @@ def add_arguments(group) -> None:
 
 def road_following_action(info: dict, speed_mps: float = 5.0) -> tuple[float, float, float]:
     """Fly along the road below: turn towards its heading, slide towards its centre line."""
+    from uavpatrol.geometry.conventions import wrap_angle_rad
+
     truth = info["truth"]
     heading_error = float(wrap_angle_rad(truth["road_heading_rad"] - info["pose"]["yaw_rad"]))
     return speed_mps, -0.5 * truth["offset_m"], 1.0 * heading_error

@@ -7,7 +7,6 @@ from __future__ import annotations
 import os
 import time
 
-import numpy as np
 
 
 def add_arguments(group) -> None:
@@ -49,6 +48,8 @@ def _samples_per_s(model_name: str, model_args: dict, batch: int, steps: int, de
 
 
 def _pipeline_samples_per_s(batch: int) -> float:
+    import numpy as np
+
     from uavpatrol.data.augment import AugmentConfig
     from uavpatrol.data.batches import LabeledViews
     from uavpatrol.data.dataset import Recording

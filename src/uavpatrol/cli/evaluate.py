@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from uavpatrol.evaluation.report import table_i_lines, width_split_lines
-from uavpatrol.evaluation.runner import DEFAULT_BATCH_SIZE, evaluate
+BATCH_SIZE = 64
+"""Views per inference batch by default: the runner's DEFAULT_BATCH_SIZE (importing the runner
+loads matplotlib and OpenCV, too slow for ``--help``; a test keeps the two equal)."""
 
 
 def register(subparsers) -> None:
@@ -20,13 +21,17 @@ def register(subparsers) -> None:
                         help="RUN folders of `uavpatrol train`, .pt checkpoints or .onnx exports")
     parser.add_argument("--out", required=True, type=Path, metavar="REPORT", help="report folder (replaced)")
     parser.add_argument("--overlays", type=int, default=4, metavar="N", help="overlay images per model (default 4)")
-    parser.add_argument("--batch-size", type=int, default=DEFAULT_BATCH_SIZE, help="views per inference batch")
+    parser.add_argument("--batch-size", type=int, default=BATCH_SIZE,
+                        help=f"views per inference batch (default {BATCH_SIZE})")
     parser.add_argument("--device", default="cpu", help="torch device for .pt models, e.g. cuda (default cpu)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from uavpatrol.evaluation.report import table_i_lines, width_split_lines
+    from uavpatrol.evaluation.runner import evaluate
+
     report = evaluate(args.data, args.models, args.out, overlays_per_model=args.overlays,
                       batch_size=args.batch_size, progress=not args.no_progress, device=args.device)
     print("\n".join(table_i_lines(report)))

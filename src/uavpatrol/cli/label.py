@@ -6,10 +6,15 @@ from __future__ import annotations
 import sys
 
 from uavpatrol.errors import UserError
-from uavpatrol.labeling.pipeline import METHODS, LabelConfig
+
+METHODS = ("fast", "sift-full")
+"""The labeller's methods: :data:`uavpatrol.labeling.pipeline.METHODS` (importing the
+pipeline loads OpenCV, too slow for ``--help``; a test keeps the two equal)."""
 
 
-def _config(args) -> LabelConfig:
+def _config(args):
+    from uavpatrol.labeling.pipeline import LabelConfig
+
     return LabelConfig(method=args.method, min_motion_px_at_1920=args.min_motion,
                        smoothing_window=args.smoothing, image_format=args.image_format)
 

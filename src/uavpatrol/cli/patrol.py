@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from uavpatrol.sim.env import EnvConfig, GpsConfig
-
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -48,7 +46,9 @@ def register(subparsers) -> None:
     bench.set_defaults(handler=run_bench)
 
 
-def _env(args) -> EnvConfig:
+def _env(args):
+    from uavpatrol.sim.env import EnvConfig, GpsConfig
+
     return EnvConfig(altitude_m=args.altitude, gps=GpsConfig(enabled=not args.no_gps_noise))
 
 
