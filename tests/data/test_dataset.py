@@ -53,8 +53,7 @@ def test_unreadable_image_names_the_file(tmp_path):
 
 
 @pytest.mark.parametrize("column,value,message", [
-    ("translation", "nan", r"row 3: translation is 'nan'"),
-    ("translation", "", r"row 3: column 'translation' is empty"),
+    ("translation", "nan", r"row 3: translation is 'nan'; leave the cell empty"),
     ("direction", "nan", r"row 3: direction is 'nan'; leave the cell empty"),
     ("direction", "1.5", r"row 3: direction 1.5 lies outside"),
 ])
@@ -81,3 +80,18 @@ def test_frame_step_keeps_every_nth_row(tmp_path):
     full, every_third = load_recording(folder), load_recording(folder, frame_step=3)
     assert every_third.frames.tolist() == full.frames[::3].tolist()
     assert np.array_equal(every_third.views, full.views[::3])
+
+
+def test_direction_only_and_translation_only_rows(tmp_path):
+    folder = write_recording(tmp_path / "rec", frames=4, seed=0)
+    rows = _rows(folder)
+    rows[1]["translation"] = ""
+    rows[2]["direction"] = ""
+    _write_rows(folder, rows)
+    rec = load_recording(folder)
+    assert np.isnan(rec.translation[1]) and np.isfinite(rec.direction[1])
+    assert np.isnan(rec.direction[2]) and np.isfinite(rec.translation[2])
+    rows[3]["translation"] = rows[3]["direction"] = ""
+    _write_rows(folder, rows)
+    with pytest.raises(UserError, match="row 5: neither a direction nor a translation"):
+        load_recording(folder)

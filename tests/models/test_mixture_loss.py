@@ -60,3 +60,20 @@ def test_trailnet_bins_and_opposite_penalty():
     # direction: label class 0 -> CE -log 0.2 + p[2]; translation: class 1 -> -log 0.3, no penalty
     assert abs(terms.sums["direction"].item() - (-math.log(0.2) + 0.5)) < 1e-6
     assert abs(terms.sums["translation"].item() + math.log(0.3)) < 1e-6
+
+
+def test_direction_only_sample_adds_nothing_to_translation_loss():
+    loss = MixtureLoss(0.05, LossConfig())
+    predicted = torch.tensor([0.5, -0.5, 0.9], requires_grad=True)
+    out = {"mixture_logits": torch.zeros(3, 1), "mixture_means": torch.zeros(3, 1), "translation": predicted}
+    terms = loss(out, torch.zeros(3), torch.tensor([True, True, True]), torch.tensor([0.3, 0.0, -0.1]),
+                 torch.tensor([True, False, True]))
+    assert terms.counts["translation"].item() == 2
+    assert abs(terms.sums["translation"].item() - (0.2**2 + 1.0**2)) < 1e-6
+    terms.loss.backward()
+    assert predicted.grad[1].item() == 0.0 and predicted.grad[0].item() != 0.0
+    trail = TrailNetLoss(0.33, 0.1, LossConfig())
+    logits = torch.zeros(2, 3)
+    t = trail({"direction_logits": logits, "translation_logits": logits}, torch.zeros(2), torch.tensor([True, True]),
+              torch.tensor([0.5, 0.0]), torch.tensor([False, True]))
+    assert t.counts["translation"].item() == 1

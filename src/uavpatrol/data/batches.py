@@ -20,16 +20,17 @@ from uavpatrol.data.preprocess import to_network_input
 @dataclass
 class Batch:
     """``views`` (B, 3, 100, 400) float32; ``direction``/``translation`` (B,) float32
-    (direction 0 where absent); ``has_direction`` (B,) bool."""
+    (0 where absent); ``has_direction``/``has_translation`` (B,) bool."""
 
     views: torch.Tensor
     direction: torch.Tensor
     has_direction: torch.Tensor
     translation: torch.Tensor
+    has_translation: torch.Tensor
 
     def to(self, device) -> "Batch":
         return Batch(*(t.to(device, non_blocking=True) for t in (self.views, self.direction, self.has_direction,
-                                                                  self.translation)))
+                                                                  self.translation, self.has_translation)))
 
 
 class LabeledViews(torch.utils.data.Dataset):
@@ -61,10 +62,12 @@ class LabeledViews(torch.utils.data.Dataset):
             directions.append(d)
             translations.append(t)
         direction = np.asarray(directions, np.float32)
-        has_direction = np.isfinite(direction)
+        translation = np.asarray(translations, np.float32)
+        has_direction, has_translation = np.isfinite(direction), np.isfinite(translation)
         return Batch(
             views=torch.from_numpy(to_network_input(np.stack(views))),
             direction=torch.from_numpy(np.where(has_direction, direction, 0.0).astype(np.float32)),
             has_direction=torch.from_numpy(has_direction),
-            translation=torch.from_numpy(np.asarray(translations, np.float32)),
+            translation=torch.from_numpy(np.where(has_translation, translation, 0.0).astype(np.float32)),
+            has_translation=torch.from_numpy(has_translation),
         )

@@ -2,7 +2,8 @@
 
 One folder = one recording: ``DIR/labels.csv`` with columns ``frame``, ``image`` (path
 relative to DIR of a 4:1 view, usually 400x100), ``direction`` (empty = no direction
-label: a translation-only sample), ``translation``, ``road_width_frac`` (may be empty),
+label: a translation-only sample), ``translation`` (empty = no translation label: a
+direction-only sample, e.g. from the authors' Patrol Dataset), ``road_width_frac`` (may be empty),
 and quality columns that are ignored. Labels follow geometry.conventions.
 
 Every view is read once, passed through :func:`uavpatrol.data.preprocess.resize_view`
@@ -39,7 +40,7 @@ class Recording:
     direction: np.ndarray
     """(N,) float32 in [-1, 1]; NaN where the frame has no direction label."""
     translation: np.ndarray
-    """(N,) float32 in [-1, 1]."""
+    """(N,) float32 in [-1, 1]; NaN where the frame has no translation label."""
     road_width_frac: np.ndarray
     """(N,) float32 road width / view width; NaN where unknown."""
 
@@ -47,20 +48,18 @@ class Recording:
         return len(self.frames)
 
 
-def _parse_label(text: str, row: int, column: str, labels: Path, allow_empty: bool) -> float:
+def _parse_label(text: str, row: int, column: str, labels: Path) -> float:
+    """A label cell: a number in [-1, 1] (``road_width_frac`` any finite number), or NaN when empty."""
     text = (text or "").strip()
     if text == "":
-        if allow_empty:
-            return math.nan
-        raise UserError(f"{labels}, row {row}: column '{column}' is empty; every frame needs a {column} label "
-                        "(re-run the labeler or drop the row)")
+        return math.nan
     try:
         value = float(text)
     except ValueError:
         raise UserError(f"{labels}, row {row}: {column} {text!r} is not a number; fix or drop the row") from None
     if not math.isfinite(value):
-        hint = "leave the cell empty for a frame without a direction label" if allow_empty else "fix or drop the row"
-        raise UserError(f"{labels}, row {row}: {column} is {text!r}; {hint}")
+        raise UserError(f"{labels}, row {row}: {column} is {text!r}; leave the cell empty for a frame without "
+                        f"a {column} label")
     if column in ("direction", "translation") and not -1.0 <= value <= 1.0:
         raise UserError(f"{labels}, row {row}: {column} {value} lies outside [-1, 1]; fix or drop the row")
     return value
@@ -100,9 +99,11 @@ def load_recording(folder, frame_step: int = 1) -> Recording:
             frames.append(int(row["frame"]))
         except ValueError:
             raise UserError(f"{labels}, row {i}: frame {row['frame']!r} is not an integer; fix or drop the row") from None
-        direction.append(_parse_label(row["direction"], i, "direction", labels, allow_empty=True))
-        translation.append(_parse_label(row["translation"], i, "translation", labels, allow_empty=False))
-        width.append(_parse_label(row.get("road_width_frac", ""), i, "road_width_frac", labels, allow_empty=True))
+        direction.append(_parse_label(row["direction"], i, "direction", labels))
+        translation.append(_parse_label(row["translation"], i, "translation", labels))
+        if math.isnan(direction[-1]) and math.isnan(translation[-1]):
+            raise UserError(f"{labels}, row {i}: neither a direction nor a translation label; drop the row")
+        width.append(_parse_label(row.get("road_width_frac", ""), i, "road_width_frac", labels))
         views.append(resize_view(read_image(folder / row["image"])))
     return Recording(
         name=str(folder), frames=np.asarray(frames), views=np.stack(views),

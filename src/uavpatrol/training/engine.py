@@ -50,7 +50,8 @@ def train_one_epoch(model: nn.Module, loss_fn, optimizer: torch.optim.Optimizer,
     totals = EpochTotals()
     for batch in batches:
         batch = batch.to(device)
-        terms = loss_fn(model(batch.views), batch.direction, batch.has_direction, batch.translation)
+        terms = loss_fn(model(batch.views), batch.direction, batch.has_direction, batch.translation,
+                        batch.has_translation)
         optimizer.zero_grad(set_to_none=True)
         terms.loss.backward()
         optimizer.step()
@@ -67,6 +68,7 @@ def evaluate(model: nn.Module, loss_fn, batches: Iterable[Batch], device: torch.
     totals = EpochTotals()
     for batch in batches:
         batch = batch.to(device)
-        totals.add(loss_fn(model(batch.views), batch.direction, batch.has_direction, batch.translation),
+        totals.add(loss_fn(model(batch.views), batch.direction, batch.has_direction, batch.translation,
+                        batch.has_translation),
                    len(batch.views))
     return totals

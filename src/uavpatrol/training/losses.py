@@ -6,7 +6,8 @@ validation means (and their all-reduce across DDP ranks) are exact.
 
 * :class:`MixtureLoss` (UAVPatrolNet, DroNet, resnet6): mixture NLL with the model's fixed
   sigma, masked to samples with a direction label, + MSE on translation when the model
-  has a translation output; weights 1:1 by default (the authors').
+  has a translation output, masked to samples with a translation label; weights 1:1 by
+  default (the authors').
 * :class:`TrailNetLoss`: per head, cross-entropy on binned labels, minus an entropy bonus,
   plus a penalty on the probability of the side opposite to the label.
 """
@@ -42,6 +43,13 @@ class LossTerms:
     counts: dict[str, torch.Tensor]
 
 
+def translation_mask(translation: torch.Tensor, has_translation: torch.Tensor | None) -> torch.Tensor:
+    """Float mask (B,) of the samples carrying a translation label (all when not given)."""
+    if has_translation is None:
+        return torch.ones_like(translation)
+    return has_translation.to(translation.dtype)
+
+
 def combine(sums: dict, counts: dict, weights: dict) -> torch.Tensor:
     """Weighted sum of per-term means (an empty term counts 0)."""
     total = torch.zeros(())
@@ -56,14 +64,15 @@ class MixtureLoss:
         self.weights = {"direction": config.direction_weight, "translation": config.translation_weight}
 
     def __call__(self, outputs: dict, direction: torch.Tensor, has_direction: torch.Tensor,
-                 translation: torch.Tensor) -> LossTerms:
-        """``outputs`` raw model outputs; labels (B,) float, ``has_direction`` (B,) bool."""
+                 translation: torch.Tensor, has_translation: torch.Tensor | None = None) -> LossTerms:
+        """``outputs`` raw model outputs; labels (B,) float, ``has_*`` (B,) bool masks."""
         d_sum, d_count = masked_mixture_nll(outputs["mixture_logits"], outputs["mixture_means"], direction,
                                             has_direction, self.sigma)
         sums, counts = {"direction": d_sum}, {"direction": d_count}
         if "translation" in outputs:
-            sums["translation"] = ((outputs["translation"] - translation) ** 2).sum()
-            counts["translation"] = torch.tensor(float(len(translation)), device=translation.device)
+            mask = translation_mask(translation, has_translation)
+            sums["translation"] = (((outputs["translation"] - translation) ** 2) * mask).sum()
+            counts["translation"] = mask.sum()
         return LossTerms(combine(sums, counts, self.weights), sums, counts)
 
 
@@ -94,15 +103,16 @@ class TrailNetLoss:
         self.weights = {"direction": config.direction_weight, "translation": config.translation_weight}
 
     def __call__(self, outputs: dict, direction: torch.Tensor, has_direction: torch.Tensor,
-                 translation: torch.Tensor) -> LossTerms:
+                 translation: torch.Tensor, has_translation: torch.Tensor | None = None) -> LossTerms:
         safe_direction = torch.where(has_direction, direction, torch.zeros_like(direction))
         d = trailnet_head_loss(outputs["direction_logits"], bin_labels(safe_direction, self.direction_bin),
                                self.entropy_weight, self.opposite_weight)
         mask = has_direction.to(d.dtype)
         t = trailnet_head_loss(outputs["translation_logits"], bin_labels(translation, self.translation_bin),
                                self.entropy_weight, self.opposite_weight)
-        sums = {"direction": (d * mask).sum(), "translation": t.sum()}
-        counts = {"direction": mask.sum(), "translation": torch.tensor(float(len(t)), device=t.device)}
+        t_mask = translation_mask(translation, has_translation)
+        sums = {"direction": (d * mask).sum(), "translation": (t * t_mask).sum()}
+        counts = {"direction": mask.sum(), "translation": t_mask.sum()}
         return LossTerms(combine(sums, counts, self.weights), sums, counts)
 
 
