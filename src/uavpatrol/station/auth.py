@@ -46,6 +46,9 @@ def new_token() -> str:
     return secrets.token_urlsafe(24)
 
 
+TOKEN_OPTIONS = "--token (uavpatrol station) or --station-token (uavpatrol fly)"
+
+
 def check_bind(host: str, token: str | None) -> None:
     """Refuse an unsafe bind.
 
@@ -57,15 +60,15 @@ def check_bind(host: str, token: str | None) -> None:
         if not MIN_TOKEN_CHARS <= len(token) <= MAX_TOKEN_CHARS:
             raise UserError(
                 f"the station token must have {MIN_TOKEN_CHARS}..{MAX_TOKEN_CHARS} characters, "
-                f"got {len(token)}; pass a longer --token (for example {new_token()})")
+                f"got {len(token)}; pass a longer token (for example {new_token()}) with {TOKEN_OPTIONS}")
         if not all(33 <= ord(c) <= 126 for c in token):
             raise UserError("the station token may hold only printable ASCII characters without spaces; "
-                            "pass another --token")
+                            f"pass another token with {TOKEN_OPTIONS}")
     if token is None and not is_loopback_host(host):
         raise UserError(
             f"refusing to bind the ground station to {host} without a token: anyone on that "
-            f"network could steer the drone. Pass --token (for example --token {new_token()}) "
-            f"or bind to 127.0.0.1")
+            f"network could steer the drone. Pass a token (for example {new_token()}) with "
+            f"{TOKEN_OPTIONS}, or bind to 127.0.0.1")
 
 
 @dataclass(frozen=True)
