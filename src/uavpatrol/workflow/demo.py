@@ -103,7 +103,8 @@ def _evaluation(config: DemoConfig, model: Path, test_dirs, steps: Steps) -> dic
     models = [model] + [ASSETS_DIR / f"{n}.onnx" for n in ("uavpatrolnet", "dronet", "trailnet")
                         if (ASSETS_DIR / f"{n}.onnx").is_file()]
     report = evaluate([str(d) for d in test_dirs], [str(m) for m in models], config.out / "evaluation")
-    print((config.out / "evaluation" / "metrics.md").read_text().split("\n\n")[0:3][-1])
+    markdown = (config.out / "evaluation" / "metrics.md").read_text()
+    print(markdown.split("## Table I on this test set", 1)[-1].split("\n## ", 1)[0].strip())
     return report
 
 
@@ -147,9 +148,8 @@ def run_demo(config: DemoConfig) -> DemoResult:
     model = _model(config, train_dirs, steps)
     report = _evaluation(config, model, test_dirs, steps)
     patrol = _patrol(config, model, steps)
-    ours = next(iter(report["models"].values()), {}) if isinstance(report.get("models"), dict) else {}
     result = DemoResult(config.out, numbers={
-        **label_numbers, "table_i": ours,
+        **label_numbers, "table_i": report["models"][0]["table"],
         "patrol_direction_score": patrol["direction_score"], "patrol_translation_score": patrol["translation_score"],
         "patrol_instructions": f"{patrol['instructions_followed']}/{patrol['instructions_total']}",
     }, artefacts={
@@ -160,6 +160,11 @@ def run_demo(config: DemoConfig) -> DemoResult:
     print("\nartefacts:")
     for what, where in result.artefacts.items():
         print(f"  {what:15s} {where}")
+    table = result.numbers["table_i"]
+    print(f"\nheadline: {result.numbers['label_within_5_deg']:.1%} of auto-labels within 5 deg; UAVPatrolNet "
+          f"D acc {table['acc_d']:.1%}, T acc {table['acc_t']:.1%}, RMSE D {table['rmse_d']:.3f}, RMSE T "
+          f"{table['rmse_t']:.3f}; patrol direction score {patrol['direction_score']:.1%}, translation score "
+          f"{patrol['translation_score']:.1%}, instructions {result.numbers['patrol_instructions']}", flush=True)
     if config.station:
         _station(config, model, steps)
     return result
