@@ -140,16 +140,22 @@ def test_unreadable_image_and_model(workspace, capsys, tmp_path):
     assert not (tmp_path / "r").exists()
 
 
-def test_non_finite_or_empty_translation_refused(workspace, capsys, tmp_path):
+def test_non_finite_translation_refused_and_empty_one_left_out(workspace, capsys, tmp_path):
     _, _, runs = workspace
     test = write_test_folder(tmp_path / "t", n=3)
     text = (test / "labels.csv").read_text().splitlines()
     header = text[0].split(",")
     row = text[2].split(",")
-    for bad, message in (("nan", "row 3: translation is 'nan'"), ("", "row 3: column 'translation' is empty")):
-        row[header.index("translation")] = bad
-        (test / "labels.csv").write_text("\n".join([text[0], text[1], ",".join(row), text[3]]) + "\n")
-        assert main(["evaluate", "--data", str(test), "--models", str(runs[-1]), "--out", str(tmp_path / "r")]) == 2
-        err = capsys.readouterr().err
-        assert str(test / "labels.csv") in err and message in err
+    row[header.index("translation")] = "nan"
+    (test / "labels.csv").write_text("\n".join([text[0], text[1], ",".join(row), text[3]]) + "\n")
+    assert main(["evaluate", "--data", str(test), "--models", str(runs[-1]), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert str(test / "labels.csv") in err and "row 3: translation is 'nan'" in err
     assert not (tmp_path / "r").exists()
+    # An empty cell is a direction-only sample: scored for D, left out of the T columns.
+    row[header.index("translation")] = ""
+    (test / "labels.csv").write_text("\n".join([text[0], text[1], ",".join(row), text[3]]) + "\n")
+    assert main(["evaluate", "--data", str(test), "--models", str(runs[0]), "--out", str(tmp_path / "r")]) == 0
+    report = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    table = report["models"][0]["table"]
+    assert (table["n_d"], table["n_t"]) == (3, 2)
