@@ -62,3 +62,14 @@ class MixtureHead(nn.Module):
 
     def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
         return {"mixture_logits": self.logits(x), "mixture_means": torch.tanh(self.means(x))}
+
+
+def direction_fc(in_features: int, hidden: tuple[int, int], dropout: float) -> nn.Sequential:
+    """The Direction-Net's fully connected part: flatten -> ReLU -> FC -> BN -> dropout ->
+    FC -> BN -> dropout; (B, C, H, W) features -> (B, hidden[1])."""
+    h1, h2 = hidden
+    return nn.Sequential(
+        nn.Flatten(), nn.ReLU(),
+        nn.Linear(in_features, h1), nn.BatchNorm1d(h1), nn.Dropout(dropout),
+        nn.Linear(h1, h2), nn.BatchNorm1d(h2), nn.Dropout(dropout),
+    )

@@ -18,7 +18,7 @@ import torch
 from torch import nn
 
 from uavpatrol.data.preprocess import INPUT_SHAPE
-from uavpatrol.models.blocks import MixtureHead, PreActResidualBlock, Stem, feature_shape
+from uavpatrol.models.blocks import MixtureHead, PreActResidualBlock, Stem, direction_fc, feature_shape
 from uavpatrol.models.mixture import DEFAULT_SIGMA
 
 
@@ -56,13 +56,8 @@ class ResNet6(nn.Module):
         flat = 1
         for n in feature_shape(self.features, INPUT_SHAPE):
             flat *= n
-        h1, h2 = config.hidden
-        self.fc = nn.Sequential(
-            nn.Flatten(), nn.ReLU(),
-            nn.Linear(flat, h1), nn.BatchNorm1d(h1), nn.Dropout(config.dropout),
-            nn.Linear(h1, h2), nn.BatchNorm1d(h2), nn.Dropout(config.dropout),
-        )
-        self.head = MixtureHead(h2, config.components)
+        self.fc = direction_fc(flat, config.hidden, config.dropout)
+        self.head = MixtureHead(config.hidden[1], config.components)
 
     def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
         return self.head(self.fc(self.features(x)))

@@ -15,7 +15,7 @@ import torch
 from torch import nn
 
 from uavpatrol.data.preprocess import INPUT_SHAPE
-from uavpatrol.models.blocks import MixtureHead, PreActResidualBlock, Stem, feature_shape
+from uavpatrol.models.blocks import MixtureHead, PreActResidualBlock, Stem, direction_fc, feature_shape
 from uavpatrol.models.mixture import DEFAULT_SIGMA
 
 
@@ -74,13 +74,8 @@ class DirectionNet(nn.Module):
         super().__init__()
         self.block = PreActResidualBlock(in_channels, config.head_channels, stride=2)
         flat = config.head_channels * ((in_hw[0] + 1) // 2) * ((in_hw[1] + 1) // 2)
-        h1, h2 = config.direction_hidden
-        self.fc = nn.Sequential(
-            nn.Flatten(), nn.ReLU(),
-            nn.Linear(flat, h1), nn.BatchNorm1d(h1), nn.Dropout(config.direction_dropout),
-            nn.Linear(h1, h2), nn.BatchNorm1d(h2), nn.Dropout(config.direction_dropout),
-        )
-        self.head = MixtureHead(h2, config.components)
+        self.fc = direction_fc(flat, config.direction_hidden, config.direction_dropout)
+        self.head = MixtureHead(config.direction_hidden[1], config.components)
 
     def forward(self, features: torch.Tensor) -> dict[str, torch.Tensor]:
         return self.head(self.fc(self.block(features)))
