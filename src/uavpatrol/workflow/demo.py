@@ -100,8 +100,7 @@ def _evaluation(config: DemoConfig, model: Path, test_dirs, steps: Steps) -> dic
     from uavpatrol.models.shipped import ASSETS_DIR
 
     steps.start("evaluate against the baselines (Table I)")
-    models = [model] + [ASSETS_DIR / f"{n}.onnx" for n in ("uavpatrolnet", "dronet", "trailnet")
-                        if (ASSETS_DIR / f"{n}.onnx").is_file()]
+    models = [model] + [ASSETS_DIR / f"{n}.onnx" for n in ("dronet", "trailnet") if (ASSETS_DIR / f"{n}.onnx").is_file()]
     report = evaluate([str(d) for d in test_dirs], [str(m) for m in models], config.out / "evaluation")
     markdown = (config.out / "evaluation" / "metrics.md").read_text()
     print(markdown.split("## Table I on this test set", 1)[-1].split("\n## ", 1)[0].strip())
@@ -149,7 +148,7 @@ def run_demo(config: DemoConfig) -> DemoResult:
     report = _evaluation(config, model, test_dirs, steps)
     patrol = _patrol(config, model, steps)
     result = DemoResult(config.out, numbers={
-        **label_numbers, "table_i": report["models"][0]["table"],
+        **label_numbers, "table_i": next(m["table"] for m in report["models"] if m["source"] == str(model)),
         "patrol_direction_score": patrol["direction_score"], "patrol_translation_score": patrol["translation_score"],
         "patrol_instructions": f"{patrol['instructions_followed']}/{patrol['instructions_total']}",
     }, artefacts={
