@@ -149,7 +149,8 @@ def conventions(out: Path) -> Path:
     ax.add_patch(Rectangle((0, 0), W, H, facecolor="#f4f4f4", edgecolor="#333333", linewidth=1.5))
     band_top = H * (1 - 100 / 225)
     ax.add_patch(Rectangle((0, band_top), W, H - band_top, facecolor="#d7ecd2", edgecolor="#2e6b1f", linewidth=1.2))
-    ax.text(0.2, band_top + 0.35, "network view in flight: full width, bottom 100/225", fontsize=8.5,
+    ax.text(0.2, band_top + 0.35, "the network's view (100/225 of the height): labels refer to its bottom row",
+            fontsize=8.5,
             color="#2e6b1f", va="top")
     ax.add_patch(FancyArrowPatch((0, 0), (2.4, 0), arrowstyle="-|>", mutation_scale=12, color="black", lw=1.4))
     ax.add_patch(FancyArrowPatch((0, 0), (0, 2.4), arrowstyle="-|>", mutation_scale=12, color="black", lw=1.4))
@@ -280,7 +281,8 @@ def simulator_frame(observation_dir: Path, out: Path) -> Path:
             fontsize=10, weight="bold", bbox=label_box)
     ax.add_patch(Rectangle((flight.x0 + 1, flight.y0), flight.width - 3, flight.height - 2, fill=False,
                            edgecolor="#00e5ff", lw=2.0))
-    ax.text(8, height - 14, "in flight the network sees this bottom band (100/225 of the height)", color="#00e5ff",
+    ax.text(8, flight.y0 + flight.height - 14, "in flight the network sees this band, ahead of the drone (frame centre)",
+            color="#00e5ff",
             fontsize=10, weight="bold", bbox=label_box)
     ax.add_patch(Rectangle((bx, by), bw, bh, fill=False, edgecolor="#ff1744", lw=2.0))
     a = float(angle_from_direction(direction))

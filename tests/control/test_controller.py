@@ -42,15 +42,15 @@ def test_known_mixture_gives_known_candidate_and_target():
     assert cand.mean_density == pytest.approx(0.6948646, abs=1e-6)
     assert lone_component_mean_density(0.3) == pytest.approx(0.7101718, abs=1e-6)
     assert confidence(cand, 0.3) == pytest.approx(0.9626809, abs=1e-6)
-    target = patrol_target(cand, 0.5, 1.0, ControllerConfig())
+    target = patrol_target(cand, 0.125, 1.0, ControllerConfig())
     assert target.forward_mps == pytest.approx(8.0 * (0.2 + 0.8 * 0.9626809), abs=1e-5)  # 7.76116
     assert target.yaw_rate_rps == pytest.approx(0.2020202 * math.pi / 2)  # 0.317333 rad/s, left
-    assert target.right_mps == pytest.approx(1.5)
+    assert target.right_mps == pytest.approx(1.5)  # 12 m/s per unit translation x 0.125
 
 
 def test_known_mixture_gives_known_commands_from_rest():
     controller = patrolling()
-    commands = [controller.step(Telemetry(0.1 * i, (0, 0), NORTH), prediction(LONE, 0.5), 0.1 * i).command
+    commands = [controller.step(Telemetry(0.1 * i, (0, 0), NORTH), prediction(LONE, 0.125), 0.1 * i).command
                 for i in range(200)]
     # step 1: low-pass 0.1 x 7.761 = 0.776 m/s capped by 3 m/s^2 -> 0.3; lateral by 4 m/s^2 -> 0.4;
     # yaw rate 0.3173 capped by 3 rad/s^2 -> 0.3
@@ -102,7 +102,7 @@ def test_no_candidate_stops_forward_motion_but_keeps_centring():
     flat = Mixture(np.array([0.25, 0.25, 0.25, 0.25]), np.array([-0.6, -0.2, 0.2, 0.6]))
     assert candidates(flat, 0.3) == []
     config = ControllerConfig(speed_smoothing=0.0, max_lateral_accel_mps2=50.0)
-    out = patrolling(config).step(Telemetry(0, (0, 0), NORTH), prediction(flat, -0.4), 0.0)
+    out = patrolling(config).step(Telemetry(0, (0, 0), NORTH), prediction(flat, -0.1), 0.0)
     assert out.command.as_tuple() == pytest.approx((0.0, -1.2, 0.0))
 
 

@@ -22,9 +22,9 @@ def test_double_size_view_is_averaged_over_2x2_boxes():
     assert np.abs(resize_view(big).astype(float) - box_mean).max() <= 0.5
 
 
-def test_frame_entry_cuts_the_bottom_100_of_225_rows_then_uses_the_view_function():
-    frame = np.zeros((1080, 1920, 3), np.uint8)
-    frame[:600] = 255  # above the flight view (bottom 480 rows): must not be seen
+def test_frame_entry_cuts_100_of_225_rows_ending_at_the_centre_then_uses_the_view_function():
+    frame = np.full((1080, 1920, 3), 255, np.uint8)
+    frame[60:540] = 0  # the flight view: 480 rows ahead of the drone's nadir (the centre row)
     band = cut_flight_view(frame)
     assert band.shape == (480, 1920, 3)
     x = preprocess_frame(frame)

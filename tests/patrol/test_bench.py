@@ -26,3 +26,15 @@ def test_summary_and_table():
     table = table_markdown({"x": s}, [1000, 1001, 1002, 1003])
     assert "| x | 80.0% | 70.0% | 25% | 8/9 | 1.0 | 1000 |" in table
     assert "| paper: UAVPatrolNet (real flight) | 86.6% | 80.7% |" in table
+
+
+def test_held_out_and_tuning_worlds_are_kept_apart(tmp_path):
+    from uavpatrol.patrol.bench import patrol_bench
+
+    with pytest.raises(UserError, match="--tuning"):
+        patrol_bench({"oracle": "oracle"}, 2, 900, tmp_path, progress=False)
+    with pytest.raises(UserError, match="reach into them"):
+        patrol_bench({"oracle": "oracle"}, 2, 999, tmp_path, progress=False, tuning=True)
+    s = summarise([report(0.9, 0.8, True, 3)])
+    assert "2 tuning worlds (seeds 900-901)" in table_markdown({"x": s}, [900, 901])
+    assert "2 held-out worlds (seeds 1000-1001)" in table_markdown({"x": s}, [1000, 1001])

@@ -102,3 +102,25 @@ def test_same_seed_same_walk():
     runs = [[s.position_m for s in walk(Navigator(cross_network(), NavigatorConfig(), np.random.default_rng(9)),
                                           30.0)] for _ in range(2)]
     assert all(np.array_equal(a, b) for a, b in zip(*runs))
+
+
+def test_junction_lead_starts_the_walk_that_far_before_a_junction():
+    # cross_network: every arm runs from the X-junction (node 0) out to a dead end, so the
+    # only legs that end at a junction are the arms walked inwards, 100 m long.
+    for seed in range(6):
+        nav = Navigator(cross_network(), STILL, np.random.default_rng(seed), junction_lead_m=(10.0, 30.0))
+        distance_to_junction = float(np.linalg.norm(nav.state.position_m))
+        assert 10.0 - 1e-9 <= distance_to_junction <= 30.0 + 1e-9
+        walk(nav, 40.0)  # 40 s at >= 1 m/s: through the junction and onto another arm
+        assert np.linalg.norm(nav.state.position_m) > 5.0
+        assert len(nav.path.legs) >= 2
+
+
+def test_junction_lead_without_any_junction_falls_back_to_a_random_start():
+    nav = Navigator(straight_network(), STILL, np.random.default_rng(0), junction_lead_m=(10.0, 30.0))
+    assert 0.0 <= nav.state.position_m[0] <= 400.0
+
+
+def test_junction_lead_must_be_an_ordered_pair_of_distances():
+    with pytest.raises(ValueError, match="junction_lead_m"):
+        Navigator(cross_network(), STILL, np.random.default_rng(0), junction_lead_m=(30.0, 10.0))

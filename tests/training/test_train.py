@@ -33,20 +33,25 @@ def _config(recordings, out, **kw):
 
 
 def test_tiny_training_lowers_the_loss_and_writes_the_run(recordings, tmp_path):
-    summary = train(_config(recordings, tmp_path / "run", epochs=6))
-    losses = [row["val_loss"] for row in summary["history"]]
+    # Without augmentation and dropout a tiny network fits its few training frames within
+    # a few epochs, so the training loss must fall. The validation loss of a few dozen
+    # frames after a few dozen steps says little: batch-norm running statistics still lag.
+    args = {**TINY, "direction_dropout": 0.0, "translation_dropout": 0.0}
+    summary = train(_config(recordings, tmp_path / "run", epochs=10, batch_size=8, model_args=args,
+                            augment=AugmentConfig(enabled=False)))
+    losses = [row["train_loss"] for row in summary["history"]]
     assert min(losses[-2:]) < 0.5 * losses[0], losses
     run = tmp_path / "run"
     assert {p.name for p in run.iterdir()} >= {"config.json", "last.pt", "best.pt", "log.csv", "tensorboard"}
     with open(run / "log.csv") as f:
-        assert [int(r["epoch"]) for r in csv.DictReader(f)] == [1, 2, 3, 4, 5, 6]
+        assert [int(r["epoch"]) for r in csv.DictReader(f)] == list(range(1, 11))
     ckpt = read_checkpoint(run / "best.pt")
     assert ckpt["epoch"] == ckpt["best_epoch"] == summary["best_epoch"]
     stats = ckpt["data_stats"]
     assert stats["train"]["frames"] + stats["validation"]["frames"] == 48
     names_train = {r["name"] for r in stats["train"]["recordings"]}
     assert names_train.isdisjoint({r["name"] for r in stats["validation"]["recordings"]})
-    assert ckpt["config"]["model_args"] == TINY and any(run.joinpath("tensorboard").iterdir())
+    assert ckpt["config"]["model_args"] == args and any(run.joinpath("tensorboard").iterdir())
 
 
 def test_resume_continues_exactly_and_checkpoint_round_trip_is_bit_exact(recordings, tmp_path):

@@ -38,6 +38,8 @@ def register(subparsers) -> None:
                     "instructions, 60 m, GPS noise on; print and save the side-by-side table.")
     bench.add_argument("--worlds", type=int, default=20, help="number of worlds (default 20)")
     bench.add_argument("--first-seed", type=int, default=1000, help="first world seed (default 1000, held out)")
+    bench.add_argument("--tuning", action="store_true",
+                       help="fly tuning worlds (seeds below 1000, e.g. --first-seed 900) instead of held-out ones")
     bench.add_argument("--models", nargs="*", default=None, metavar="NAME=RUN_OR_FILE",
                        help="policies to fly, e.g. uavpatrolnet=runs/a dronet=runs/b trailnet=runs/c; "
                             "'oracle' is always added")
@@ -72,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
 def run_bench(args: argparse.Namespace) -> int:
     from uavpatrol.patrol.bench import parse_models, patrol_bench
 
-    table = patrol_bench(parse_models(args.models), args.worlds, args.first_seed, args.out, threads=args.threads)
+    table = patrol_bench(parse_models(args.models), args.worlds, args.first_seed, args.out, threads=args.threads,
+                         tuning=args.tuning)
     print(table)
     print(f"written to {args.out}")
     return 0

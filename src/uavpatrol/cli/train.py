@@ -57,6 +57,11 @@ def register(subparsers) -> None:
     p.add_argument("--init", metavar="RUN_OR_PT",
                    help="start from these weights (fine-tuning); without --model-arg the checkpoint's are used")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--balance", type=float, default=0.0, metavar="S",
+                   help="direction balancing in [0, 1]: draw rare large |direction| labels (turns) more "
+                        "often (default 0: uniform)")
+    p.add_argument("--lr-schedule", default="constant", choices=["constant", "cosine"],
+                   help="constant lr, or cosine decay to 5%% of --lr over the epochs (default constant)")
     p.set_defaults(handler=run)
 
 
@@ -76,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         model_args = read_checkpoint(resolve_checkpoint_path(args.init))["model_args"]
     config = TrainConfig(
         data=tuple(args.data), out=args.out, model=args.model, model_args=model_args, init=args.init,
-        frame_step=args.frame_step,
+        frame_step=args.frame_step, balance=args.balance, lr_schedule=args.lr_schedule,
         val_data=tuple(args.val_data), val_fraction=args.val_fraction, epochs=args.epochs,
         batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device, threads=args.threads,
         progress=not args.no_progress, loss=loss, augment=AugmentConfig(enabled=not args.no_augment),

@@ -50,8 +50,13 @@ class ControllerConfig:
     # --- steering ---------------------------------------------------------------------------
     yaw_gain_per_s: float = 1.0
     """Yaw rate [rad/s] per radian of chosen direction (the paper's alpha)."""
-    lateral_gain_mps: float = 3.0
-    """Lateral speed [m/s] for a predicted translation of 1 (road at the image edge)."""
+    lateral_gain_mps: float = 12.0
+    """Lateral speed [m/s] for a predicted translation of 1 (road at the image edge).
+
+    At 60 m a translation of 1 is ~42 m, so 12 m/s closes an offset with a ~3.5 s time
+    constant (and saturates at the 3 m/s limit beyond ~10 m). The authors' 3 m/s took
+    ~14 s: on tuning worlds 900-905 it left the drone metres beside the road for
+    seconds after every curve (translation score 87.4 % vs 89.0 % with 12)."""
 
     # --- limits (never exceeded) ------------------------------------------------------------
     max_forward_mps: float = PAPER_MAX_FORWARD_MPS

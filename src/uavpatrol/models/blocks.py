@@ -49,6 +49,17 @@ def feature_shape(module: nn.Module, input_shape: tuple[int, int, int]) -> tuple
     return shape
 
 
+INITIAL_MEAN_SPREAD = 0.5
+"""The components' initial means are spread evenly over [-0.5, 0.5] (+-45 deg)."""
+
+
+def initial_means(components: int) -> torch.Tensor:
+    """(n,) evenly spaced initial component means in [-INITIAL_MEAN_SPREAD, INITIAL_MEAN_SPREAD]; 0 for n = 1."""
+    if components == 1:
+        return torch.zeros(1)
+    return torch.linspace(-INITIAL_MEAN_SPREAD, INITIAL_MEAN_SPREAD, components)
+
+
 class MixtureHead(nn.Module):
     """Linear layers -> ``n`` mixture logits and ``n`` means in (-1, 1) (tanh).
 
@@ -59,6 +70,11 @@ class MixtureHead(nn.Module):
         super().__init__()
         self.logits = nn.Linear(in_features, components)
         self.means = nn.Linear(in_features, components)
+        with torch.no_grad():
+            # Components start apart (right, straight, left for n = 3): with the fixed sigma,
+            # components that start together get the same gradients and stay together, and
+            # the mixture collapses into one Gaussian that can never propose a side branch.
+            self.means.bias.copy_(torch.atanh(initial_means(components)))
 
     def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
         return {"mixture_logits": self.logits(x), "mixture_means": torch.tanh(self.means(x))}

@@ -22,6 +22,10 @@ from uavpatrol.sim.env import EnvConfig
 PAPER_ROWS = [("paper: UAVPatrolNet (real flight)", 0.866, 0.807), ("paper: pilot, one month", 0.881, 0.833)]
 
 
+HELD_OUT_FIRST_SEED = 1000
+"""World seeds from here up are held out: never trained or tuned on."""
+
+
 def parse_models(items: list[str] | None) -> dict[str, str]:
     """``NAME=RUN_OR_FILE`` (or a bare path, named after its file) -> {name: spec}; the oracle last."""
     models: dict[str, str] = {}
@@ -57,7 +61,8 @@ def summarise(reports: list[dict]) -> dict:
 
 
 def table_markdown(summary: dict[str, dict], worlds: list[int]) -> str:
-    lines = [f"Closed-loop patrols on {len(worlds)} held-out worlds (seeds {worlds[0]}-{worlds[-1]}), "
+    kind = "held-out" if worlds[0] >= HELD_OUT_FIRST_SEED else "tuning"
+    lines = [f"Closed-loop patrols on {len(worlds)} {kind} worlds (seeds {worlds[0]}-{worlds[-1]}), "
              "1 km routes with 3 instructions, 60 m, GPS noise on.", "",
              "| policy | direction score | translation score | completed, every instruction followed | "
              "instructions followed | off road [s] | distance [m] |", "|---|---|---|---|---|---|---|"]
@@ -71,14 +76,22 @@ def table_markdown(summary: dict[str, dict], worlds: list[int]) -> str:
 
 
 def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path, threads: int | None = None,
-                 progress: bool = True) -> str:
-    """Fly every model on every world; returns the markdown table (also written to ``out``)."""
+                 progress: bool = True, tuning: bool = False) -> str:
+    """Fly every model on every world; returns the markdown table (also written to ``out``).
+
+    Seeds from :data:`HELD_OUT_FIRST_SEED` up are held out for evaluation; ``tuning``
+    instead requires every seed to lie below it (worlds for tuning controllers and views).
+    """
     from uavpatrol.sim.world import load_world
 
     if worlds < 1:
         raise UserError(f"--worlds must be at least 1, got {worlds}")
-    if first_seed < 1000:
-        raise UserError("world seeds below 1000 are for training and tuning; use --first-seed >= 1000")
+    if tuning and first_seed + worlds > HELD_OUT_FIRST_SEED:
+        raise UserError(f"--tuning worlds must lie below seed {HELD_OUT_FIRST_SEED} (held out); "
+                        f"seeds {first_seed}-{first_seed + worlds - 1} reach into them")
+    if not tuning and first_seed < HELD_OUT_FIRST_SEED:
+        raise UserError(f"world seeds below {HELD_OUT_FIRST_SEED} are for training and tuning; use "
+                        f"--first-seed >= {HELD_OUT_FIRST_SEED}, or --tuning to fly tuning worlds")
     out = Path(out)
     seeds = list(range(first_seed, first_seed + worlds))
     reports: dict[str, list[dict]] = {name: [] for name in models}

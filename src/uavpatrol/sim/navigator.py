@@ -96,6 +96,17 @@ def random_start_leg(roads: RoadNetwork, rng: np.random.Generator) -> Leg:
     return Leg(road.id, bool(rng.integers(2)))
 
 
+def random_leg_into_junction(roads: RoadNetwork, rng: np.random.Generator, min_length_m: float) -> Leg:
+    """A random leg at least ``min_length_m`` long that ends at a junction (>= 3 branches),
+    chance proportional to its length; a plain :func:`random_start_leg` if there is none."""
+    legs = [Leg(r.id, forward) for r in roads.roads if r.length_m >= min_length_m for forward in (True, False)]
+    legs = [leg for leg in legs if roads.degree(leg.end_node(roads)) >= 3]
+    if not legs:
+        return random_start_leg(roads, rng)
+    lengths = np.array([roads.road(leg.road_id).length_m for leg in legs])
+    return legs[int(rng.choice(len(legs), p=lengths / lengths.sum()))]
+
+
 class WalkPath:
     """The centre line ahead: legs joined end to end, extended on demand.
 
@@ -194,12 +205,22 @@ class Navigator:
 
     ``start`` is the first leg and ``start_arc_m`` how far along it (from its start
     node, in walking direction) the walk begins; both random when None.
+    ``junction_lead_m = (a, b)`` (with no route and no start) instead starts a random
+    ``U(a, b)`` metres before the end of a leg that ends at a junction, so that a short
+    walk crosses one: footage of junctions, which a walk from a random point rarely reaches.
     """
 
     def __init__(self, roads: RoadNetwork, config: NavigatorConfig, rng: np.random.Generator,
-                 route=(), start: Leg | None = None, start_arc_m: float | None = None):
+                 route=(), start: Leg | None = None, start_arc_m: float | None = None,
+                 junction_lead_m: tuple[float, float] | None = None):
         self.config, self._rng = config, rng
         planned = legs_from_nodes(roads, route) if len(route) else []
+        if junction_lead_m is not None and not planned and start is None and start_arc_m is None:
+            lo, hi = junction_lead_m
+            if not 0.0 <= lo <= hi:
+                raise ValueError(f"junction_lead_m must be (a, b) with 0 <= a <= b, got {junction_lead_m}")
+            start = random_leg_into_junction(roads, rng, hi)
+            start_arc_m = max(0.0, roads.road(start.road_id).length_m - float(rng.uniform(lo, hi)))
         first = planned.pop(0) if planned else (start or random_start_leg(roads, rng))
         length = roads.road(first.road_id).length_m
         if start_arc_m is None:

@@ -57,6 +57,8 @@ class ObservationConfig:
     photometric: PhotometricConfig = field(default_factory=PhotometricConfig)
     route: tuple[int, ...] = ()
     """Node ids the navigator walks first (random turns after them)."""
+    junction_lead_m: tuple[float, float] | None = None
+    """Without a route: start U(a, b) m before a junction (see :class:`Navigator`)."""
     crf: int = 20
     preset: str = "superfast"
     """x264 preset: superfast costs ~40 % less CPU than veryfast for ~10 % larger files."""
@@ -85,7 +87,8 @@ def footage(world, config: ObservationConfig) -> Iterator[tuple[np.ndarray, Fram
     camera effects draw on separate random streams: switching effects off changes only the pixels."""
     intrinsics, dt = config.intrinsics, 1.0 / config.fps
     walk_rng, tracker_rng, camera_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(config.seed).spawn(3))
-    navigator = Navigator(world.roads, config.navigator, walk_rng, route=config.route)
+    navigator = Navigator(world.roads, config.navigator, walk_rng, route=config.route,
+                          junction_lead_m=config.junction_lead_m)
     drone = TrackingDrone(intrinsics, config.tracker, tracker_rng, navigator.state)
     effects = None
     if config.photometric.enabled:
@@ -138,6 +141,7 @@ def observation_meta(world, config: ObservationConfig) -> dict:
         "observation_seed": config.seed,
         "world": world.to_meta(),
         "route": list(config.route),
+        "junction_lead_m": None if config.junction_lead_m is None else list(config.junction_lead_m),
         "tracker": dataclasses.asdict(config.tracker),
         "navigator": dataclasses.asdict(config.navigator),
         "photometric": dataclasses.asdict(config.photometric),

@@ -21,6 +21,7 @@ from tqdm import tqdm
 from uavpatrol.data.augment import AugmentConfig
 from uavpatrol.data.batches import LabeledViews
 from uavpatrol.data.dataset import data_statistics, load_recordings
+from uavpatrol.data.sampling import balance_weights, epoch_indices
 from uavpatrol.data.split import split_by_recording
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_write_json
@@ -35,6 +36,9 @@ from uavpatrol.training.losses import LossConfig, build_loss
 
 RESUMABLE_CHANGES = ("epochs", "device", "threads", "progress")
 """Settings that may differ between a run and its resumption."""
+LR_SCHEDULES = ("constant", "cosine")
+COSINE_FLOOR = 0.05
+"""The cosine schedule's last-epoch learning rate over the first one."""
 
 
 @dataclass(frozen=True)
@@ -61,6 +65,10 @@ class TrainConfig:
     init: str | None = None
     """Weights to start from (fine-tuning): a RUN folder or .pt of the same model and build arguments.
     Ignored when the run resumes from its own last.pt."""
+    balance: float = 0.0
+    """Direction balancing strength in [0, 1] (:mod:`uavpatrol.data.sampling`); 0 = uniform epochs."""
+    lr_schedule: str = "constant"
+    """``constant``, or ``cosine``: lr decays from ``lr`` to ``COSINE_FLOOR * lr`` over ``epochs``."""
 
     def __post_init__(self):
         if not self.data:
@@ -72,6 +80,10 @@ class TrainConfig:
                             f"{self.batch_size}")
         if not self.lr > 0:
             raise UserError(f"--lr must be positive, got {self.lr}")
+        if not 0.0 <= self.balance <= 1.0:
+            raise UserError(f"--balance must lie in [0, 1], got {self.balance}")
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise UserError(f"--lr-schedule must be one of {', '.join(LR_SCHEDULES)}, got {self.lr_schedule!r}")
         if self.frame_step < 1:
             raise UserError(f"--frame-step must be >= 1, got {self.frame_step}")
         if self.threads is not None and self.threads < 1:
@@ -83,6 +95,14 @@ class TrainConfig:
 
     def to_dict(self) -> dict:
         return json.loads(json.dumps(dataclasses.asdict(self)))
+
+
+def epoch_lr(config: "TrainConfig", epoch: int) -> float:
+    """Learning rate of ``epoch`` (1-based), a pure function of the config (resumes exactly)."""
+    if config.lr_schedule == "constant" or config.epochs == 1:
+        return config.lr
+    progress = (epoch - 1) / (config.epochs - 1)
+    return config.lr * (COSINE_FLOOR + (1.0 - COSINE_FLOOR) * 0.5 * (1.0 + math.cos(math.pi * progress)))
 
 
 def epoch_seed(seed: int, epoch: int) -> int:
@@ -97,7 +117,10 @@ def _index_batches(indices: list[int], batch_size: int) -> list[list[int]]:
 
 def _check_resume(ckpt: dict, config: TrainConfig, path: Path) -> None:
     saved, now = ckpt["config"], config.to_dict()
-    changed = sorted(k for k in now if k not in RESUMABLE_CHANGES and saved.get(k) != now[k])
+    # A setting added after the checkpoint was written counts as its default there.
+    defaults = {f.name: f.default for f in dataclasses.fields(TrainConfig)
+                if f.default is not dataclasses.MISSING and not isinstance(f.default, (dict, list))}
+    changed = sorted(k for k in now if k not in RESUMABLE_CHANGES and saved.get(k, defaults.get(k)) != now[k])
     if changed:
         raise UserError(f"{path} was started with other settings ({', '.join(changed)} differ); rerun the same "
                         "command to resume it, or choose a new --out folder")
@@ -169,16 +192,18 @@ def _train(config: TrainConfig, ctx: distributed.DistContext) -> dict:
             "config": config.to_dict(), "model_name": config.model, "model_args": args,
             "world_size": ctx.world_size, "data_stats": stats})
     log = EpochLog(run_dir, start_epoch) if ctx.is_main else None
-    sampler = torch.utils.data.DistributedSampler(train_set, num_replicas=ctx.world_size, rank=ctx.rank,
-                                                  shuffle=True, seed=config.seed)
+    sample_weights = balance_weights(train_set.direction, config.balance) if config.balance > 0 else None
     val_indices = list(range(ctx.rank, len(val_set), ctx.world_size))
     weights = {"direction": config.loss.direction_weight, "translation": config.loss.translation_weight}
     history = []
     for epoch in range(start_epoch + 1, config.epochs + 1):
         started = time.perf_counter()
-        sampler.set_epoch(epoch)
+        lr = epoch_lr(config, epoch)
+        for group in optimizer.param_groups:
+            group["lr"] = lr
         torch.manual_seed(epoch_seed(config.seed, epoch) + ctx.rank)
-        index_batches = _index_batches(list(sampler), config.batch_size)
+        indices = epoch_indices(len(train_set), config.seed, epoch, ctx.rank, ctx.world_size, sample_weights)
+        index_batches = _index_batches(indices, config.batch_size)
         batches = (train_set.batch(b, config.augment, config.seed, epoch) for b in index_batches)
         bar = tqdm(total=len(index_batches), desc=f"epoch {epoch}/{config.epochs}", unit="batch",
                    disable=not (config.progress and ctx.is_main), leave=False)
@@ -200,7 +225,7 @@ def _train(config: TrainConfig, ctx: distributed.DistContext) -> dict:
         if improved:
             best_loss, best_epoch = selection, epoch
         seconds = time.perf_counter() - started
-        row = {"epoch": epoch, "lr": config.lr, "seconds": round(seconds, 3), "best": int(improved),
+        row = {"epoch": epoch, "lr": lr, "seconds": round(seconds, 3), "best": int(improved),
                "samples_per_s": round(train_totals.samples / seconds, 2),
                **{f"train_{k}": v for k, v in train_means.items()}, **{f"val_{k}": v for k, v in val_means.items()}}
         history.append(row)

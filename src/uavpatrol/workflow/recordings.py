@@ -25,6 +25,11 @@ from pathlib import Path
 from uavpatrol.errors import UserError
 
 
+JUNCTION_LEAD_M = (10.0, 30.0)
+"""A junction recording starts this far [m] before the junction: at 1-1.8 m/s a 900-frame
+(30 s) walk then shows the approach, the crossing and the road after it."""
+
+
 @dataclass(frozen=True)
 class RecordingSpec:
     """What to film: world seed (or road file), observation seed, length and camera."""
@@ -37,6 +42,8 @@ class RecordingSpec:
     photometric: bool = True
     keep_video: bool = False
     """Keep observation/video.mp4 after labeling (about 0.1 MB per frame at 1080p)."""
+    junctions: bool = False
+    """Start the walk 10-30 m before a junction (:data:`JUNCTION_LEAD_M`), so that it crosses one."""
 
     def __post_init__(self):
         if self.frames < 30:
@@ -47,7 +54,7 @@ class RecordingSpec:
     @property
     def name(self) -> str:
         world = Path(self.world).stem if not str(self.world).isdigit() else f"w{int(self.world):04d}"
-        return f"{world}-s{self.seed:03d}-a{self.altitude_m:g}-p{self.pitch_deg:g}"
+        return f"{world}-s{self.seed:03d}-a{self.altitude_m:g}-p{self.pitch_deg:g}" + ("-j" if self.junctions else "")
 
 
 def parse_seed_ranges(text: str) -> list[int]:
@@ -96,7 +103,7 @@ def record(spec: RecordingSpec, root) -> dict:
             frames=spec.frames, seed=spec.seed,
             tracker=TrackerConfig(altitude_m=spec.altitude_m, pitch_from_nadir_rad=math.radians(spec.pitch_deg)),
             photometric=replace(PhotometricConfig(), enabled=spec.photometric),
-            encoder_threads=1,
+            encoder_threads=1, junction_lead_m=JUNCTION_LEAD_M if spec.junctions else None,
         )
         write_observation(world, config, observation, progress=False)
     truth = observation / "truth.csv"
