@@ -26,6 +26,15 @@ def register(subparsers) -> None:
                    help="WGS84 point of local (0, 0) [deg] (default: the world's origin with --world, else the "
                         "first GPS fix)")
     p.add_argument("--altitude", type=float, default=60.0, help="take-off altitude [m] (default 60)")
+    p.add_argument("--max-speed", type=float, metavar="M/S",
+                   help="forward speed limit [m/s], never exceeded (default 10, the paper's range)")
+    p.add_argument("--max-distance", type=float, metavar="M",
+                   help="return home beyond this distance [m] from the take-off point (default 3000)")
+    p.add_argument("--low-battery", type=float, metavar="PCT",
+                   help="return home below this battery level [%%] (default 20)")
+    p.add_argument("--geofence", metavar="FILE",
+                   help="return home outside this polygon: JSON {\"points_m\": [[x, y], ...]} in local metres, "
+                        "or a GeoJSON Polygon in lon/lat (placed with --geo-origin or --world)")
     p.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
     p.add_argument("--log", help="flight log (JSON lines; default runs/flights/fly-TIME.jsonl)")
     p.add_argument("--failsafe", choices=("return", "land"), default="return",
@@ -66,7 +75,10 @@ def _station_config(args):
 
 def run(args) -> int:
     from uavpatrol.runtime.bus import MessageBus
-    from uavpatrol.runtime.flight import FlightPlan, fly, load_instructions, load_policy, open_link
+    from uavpatrol.control.config import ControllerConfig
+    from uavpatrol.runtime.flight import (
+        FlightPlan, fly, load_geofence, load_instructions, load_policy, open_link, safety_limits,
+    )
     from uavpatrol.runtime.loop import LoopConfig
     from uavpatrol.runtime.watchdog import WatchdogConfig
 
@@ -76,6 +88,9 @@ def run(args) -> int:
         from uavpatrol.sim.world import load_world
 
         world = load_world(int(args.world) if args.world.isdigit() else args.world)
+    origin = _geo_origin(args.geo_origin, world)
+    geofence = load_geofence(args.geofence, origin) if args.geofence else None
+    controller = safety_limits(ControllerConfig(), args.max_speed, args.max_distance, args.low_battery, geofence)
     policy = load_policy(args.model, world)
     try:
         watchdog = WatchdogConfig(failsafe_after_s=args.failsafe_after, failsafe_action=args.failsafe)
@@ -89,8 +104,8 @@ def run(args) -> int:
     log = args.log or f"runs/flights/fly-{datetime.datetime.now():%Y%m%d-%H%M%S}.jsonl"
     plan = FlightPlan(altitude_m=args.altitude,
                       instructions=tuple(load_instructions(args.instructions)) if args.instructions else (),
-                      watchdog=watchdog, loop=loop, log_path=log)
-    link = open_link(args.link, args.video, args.dji_telemetry_port, _geo_origin(args.geo_origin, world))
+                      controller=controller, watchdog=watchdog, loop=loop, log_path=log)
+    link = open_link(args.link, args.video, args.dji_telemetry_port, origin)
     bus = MessageBus()
     station = None
     if station_config is not None:

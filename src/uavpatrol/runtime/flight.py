@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -98,6 +99,60 @@ def load_instructions(path) -> list[Instruction]:
         except (ValueError, TypeError) as exc:
             raise UserError(f"{path}: instruction {i}: {exc}") from exc
     return out
+
+
+def load_geofence(path, origin=None) -> tuple[tuple[float, float], ...]:
+    """A geofence polygon in local ENU metres from a JSON file: ``{"points_m": [[x, y], ...]}``
+    (metres in the flight's frame) or a GeoJSON Polygon / Feature / FeatureCollection in
+    lon/lat degrees (converted with ``origin``, a :class:`uavpatrol.link.geo.GeoOrigin`).
+    UserError naming the file for anything else."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UserError(f"cannot read geofence {path}: {exc}") from exc
+    try:
+        if isinstance(data, dict) and "points_m" in data:
+            points = [(float(x), float(y)) for x, y in data["points_m"]]
+        else:
+            geometry = data
+            if isinstance(geometry, dict) and geometry.get("type") == "FeatureCollection":
+                geometry = geometry["features"][0]
+            if isinstance(geometry, dict) and geometry.get("type") == "Feature":
+                geometry = geometry["geometry"]
+            if not (isinstance(geometry, dict) and geometry.get("type") == "Polygon"):
+                raise ValueError("expected {\"points_m\": [[x, y], ...]} or a GeoJSON Polygon")
+            if origin is None:
+                raise ValueError("a GeoJSON geofence is in lon/lat; give --geo-origin LAT,LON (or --world) to place it")
+            points = [origin.to_enu(float(lat), float(lon)) for lon, lat, *_ in geometry["coordinates"][0]]
+    except (KeyError, IndexError, TypeError, ValueError) as exc:
+        raise UserError(f"geofence {path}: {exc}") from exc
+    if len(points) > 1 and points[0] == points[-1]:
+        points = points[:-1]  # GeoJSON rings repeat their first vertex
+    if len(points) < 3 or not all(math.isfinite(v) for p in points for v in p):
+        raise UserError(f"geofence {path}: a polygon needs at least 3 finite vertices, got {len(points)}")
+    return tuple(points)
+
+
+def safety_limits(config: ControllerConfig, max_speed_mps: float | None = None,
+                  max_distance_m: float | None = None, low_battery_pct: float | None = None,
+                  geofence_m=None) -> ControllerConfig:
+    """``config`` with the user's limits (None keeps a value); the cruise speed is capped at
+    the speed limit. UserError for a limit outside the controller's ranges."""
+    changes = {}
+    if max_speed_mps is not None:
+        changes.update(max_forward_mps=max_speed_mps, return_speed_mps=min(config.return_speed_mps, max_speed_mps),
+                       cruise_speed_mps=min(config.cruise_speed_mps, max_speed_mps))
+    if max_distance_m is not None:
+        changes["max_distance_from_home_m"] = max_distance_m
+    if low_battery_pct is not None:
+        changes["low_battery_fraction"] = low_battery_pct / 100.0
+    if geofence_m is not None:
+        changes["geofence_m"] = tuple(geofence_m)
+    try:
+        return dataclasses.replace(config, **changes)
+    except ValueError as exc:
+        raise UserError(f"{exc} (check --max-speed, --max-distance, --low-battery and --geofence)") from exc
 
 
 def flight_header(link_name: str, controller: ControllerConfig, watchdog: WatchdogConfig,
