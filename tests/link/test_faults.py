@@ -133,3 +133,23 @@ def test_operator_stop_holds_at_once_even_while_the_loop_is_stuck(world):
     assert between and all(c.source == "stop" or not c.sent for c in between)
     assert [c for c in flight.of("command") if c.source == "policy" and c.time_s > resume.time_s + 0.5]
     assert flight.faults("operator_stop")
+
+
+def test_return_home_ends_with_the_drone_landing_not_hovering(world):
+    with sim_server(world) as server:
+        link = SimLink("127.0.0.1", server.sim_server.port)
+        link.connect(10.0)
+        while link.telemetry() is None:  # home is the first reported position
+            time.sleep(0.01)
+        flight = Flight(link, world, 25.0).start()
+        time.sleep(2.0)  # a few metres out along the road
+        flight.bus.submit_operator(Operator(action="return"))
+        flight.join()
+        deadline = time.monotonic() + 5.0
+        while server.vehicle.snapshot().mode != "land" and time.monotonic() < deadline:
+            time.sleep(0.05)
+        mode = server.vehicle.snapshot().mode
+        link.disconnect()
+    check_flight(flight)
+    assert flight.pilot.state == "landed" and flight.loop.now_s() < 20.0  # home well before the 25 s
+    assert mode in ("land", "landed"), mode

@@ -123,7 +123,13 @@ class RuntimeLoop:
             self._tick(frame)
             if self.pilot.state == "landed":
                 break
-        self.link.hold()
+        if self.pilot.state == "landed":
+            # The patrol came home (return button, low battery, geofence) or was told to land:
+            # put the drone down, rather than leave it hovering while the state says landed.
+            with self._send_lock:
+                self.link.land()
+        else:
+            self.link.hold()
         return {"ticks": self._ticks, "max_overrun_ms": self._max_overrun_s * 1e3,
                 "latencies_ms": [x * 1e3 for x in self.latencies_s]}
 
