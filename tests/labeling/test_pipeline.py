@@ -145,3 +145,23 @@ def test_folder_of_frames_and_navigator_leaving(tmp_path):
         direction = footage.true_label(int(r["frame"]), int(r["pair_frame"]))[0]
         assert float(r["direction"]) == pytest.approx(direction, abs=0.01)
         assert direction < -0.9
+
+
+def test_start_frame_labels_from_the_box_given_there_with_the_source_frame_numbers(walk, tmp_path):
+    footage, video, _ = walk
+    summary = label_video(video, footage.box(20), tmp_path / "out", CONFIG, start_frame=20, max_frames=40)
+    rows = read_table(tmp_path / "out" / "labels.csv")
+    skipped = {int(r["frame"]) for r in read_table(tmp_path / "out" / "skipped.csv")}
+    labelled = {int(r["frame"]) for r in rows}
+    assert min(labelled) == 20 and labelled | skipped == set(range(20, 60))
+    assert summary.frames == 40 and json.loads((tmp_path / "out" / "meta.json").read_text())["start_frame"] == 20
+    for r in rows:
+        direction, _ = footage.true_label(int(r["frame"]), int(r["pair_frame"]))
+        assert abs(float(r["direction"]) - direction) * 90 < 1.0
+
+
+def test_a_start_frame_beyond_the_video_is_refused_before_anything_is_written(walk, tmp_path):
+    footage, video, _ = walk
+    with pytest.raises(UserError, match="start frame 70 lies beyond the end of .*walk.mp4 \\(70 frames\\)"):
+        label_video(video, footage.box(0), tmp_path / "out", CONFIG, start_frame=70)
+    assert not list(tmp_path.iterdir())

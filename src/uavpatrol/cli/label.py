@@ -34,12 +34,16 @@ def register(subparsers) -> None:
     label = subparsers.add_parser("label", help="auto-label a navigator video into a training dataset")
     label.add_argument("video", help="video file, or a folder of frames (sorted by name)")
     boxes = label.add_mutually_exclusive_group(required=True)
-    boxes.add_argument("--box", metavar="X,Y,W,H", help="navigator box in the first frame [px]")
+    boxes.add_argument("--box", metavar="X,Y,W,H", help="navigator box in the start frame [px]")
     boxes.add_argument("--box-file", metavar="FILE", help="file holding X,Y,W,H")
     boxes.add_argument("--box-from-truth", metavar="TRUTH_CSV", help="take the box from a simulator truth.csv")
     label.add_argument("--out", required=True, help="output dataset folder")
     label.add_argument("--road-widths", metavar="CSV", help="CSV with frame, road_width_frac (e.g. truth.csv)")
-    label.add_argument("--frames", type=int, default=None, metavar="N", help="label only the first N frames")
+    label.add_argument("--frames", type=int, default=None, metavar="N",
+                       help="label at most N frames (from the start frame on)")
+    label.add_argument("--start-frame", type=int, default=0, metavar="K",
+                       help="first frame to label, the one the box refers to (default 0); for a video "
+                            "whose navigator appears later")
     label.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_method_options(label)
     label.set_defaults(handler=run_label)
@@ -71,7 +75,7 @@ def register(subparsers) -> None:
     exp.set_defaults(handler=run_export)
 
 
-def _box(args):
+def _box(args, frame: int = 0):
     from uavpatrol.labeling.batch import parse_box
     from uavpatrol.labeling.truth import first_box
 
@@ -83,7 +87,7 @@ def _box(args):
         except OSError as exc:
             raise UserError(f"cannot read box file {args.box_file}: {exc.strerror}") from exc
         return parse_box(text, args.box_file)
-    return first_box(args.box_from_truth)
+    return first_box(args.box_from_truth, frame)
 
 
 def run_label(args) -> int:
@@ -93,18 +97,19 @@ def run_label(args) -> int:
     from uavpatrol.labeling.truth import road_widths
     from uavpatrol.video import video_info
 
-    box = _box(args)
+    box = _box(args, args.start_frame)
     widths = road_widths(args.road_widths) if args.road_widths else None
     total = None
     try:
         total = video_info(args.video)["frames"] or None
+        total = max(0, total - args.start_frame) if total else total
         total = min(total, args.frames) if total and args.frames else total
     except UserError:
         pass
     bar = tqdm(total=total, unit="frame", file=sys.stderr, disable=args.quiet, desc="labelling")
     try:
         summary = label_video(args.video, box, args.out, _config(args), widths, on_frame=lambda _: bar.update(),
-                              max_frames=args.frames)
+                              max_frames=args.frames, start_frame=args.start_frame)
     finally:
         bar.close()
     print(f"{summary.labelled} of {summary.frames} frames labelled, {summary.skipped} skipped "

@@ -32,6 +32,7 @@ world seeds 600 nadir / 601 oblique 45 deg, photometric effects on; docs/benchma
 from __future__ import annotations
 
 import math
+import shutil
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -115,13 +116,13 @@ class LabelSummary:
         return self.frames / self.seconds if self.seconds > 0 else math.nan
 
 
-def _validate_box(box, width: int, height: int):
+def _validate_box(box, width: int, height: int, frame: int = 0):
     x, y, w, h = box
     if not (w >= 3 and h >= 3):
         raise UserError(f"navigator box {w}x{h} px is too small; give a box of at least 3x3 px")
     if x < 0 or y < 0 or x + w > width or y + h > height:
         raise UserError(f"navigator box x={x}, y={y}, w={w}, h={h} lies outside the {width}x{height} frame; "
-                        "give a box inside the first frame")
+                        f"give a box inside frame {frame}")
 
 
 def _summarise_reason(reason: str) -> str:
@@ -247,26 +248,35 @@ class _Labeller:
 
 
 def label_video(source_path, box, out_dir, config: LabelConfig = LabelConfig(), road_widths=None,
-                on_frame=None, max_frames: int | None = None) -> LabelSummary:
+                on_frame=None, max_frames: int | None = None, start_frame: int = 0) -> LabelSummary:
     """Label the navigator video (or folder of frames) ``source_path`` into ``out_dir``.
 
-    ``box``: the navigator ``(x, y, w, h)`` [px] in the first frame. ``road_widths``: optional
-    ``frame -> road_width_frac``. ``on_frame(index)`` is called after each frame (progress).
-    ``max_frames``: read only the first frames of the source.
+    ``box``: the navigator ``(x, y, w, h)`` [px] in frame ``start_frame`` (default 0: the
+    first); earlier frames are decoded and passed over (they get no row at all).
+    ``road_widths``: optional ``frame -> road_width_frac``. ``on_frame(index)`` is called
+    after each labelled frame (progress). ``max_frames``: label at most this many frames
+    from ``start_frame`` on. Frame numbers in the dataset are the source's.
     Raises UserError for an unreadable source or a box outside the frame (nothing written);
     input that breaks later (damaged video, lost navigator) still gives a dataset folder
     with the good part, the skipped frames and the reason in ``meta.json``.
     """
     started = time.perf_counter()
+    if start_frame < 0:
+        raise UserError(f"the start frame must be >= 0, got {start_frame}")
     source = FrameSource(source_path)
     try:
-        _validate_box(box, source.width_px, source.height_px)
+        if source.frame_count and start_frame >= source.frame_count:
+            raise UserError(f"start frame {start_frame} lies beyond the end of {source_path} "
+                            f"({source.frame_count} frames)")
+        _validate_box(box, source.width_px, source.height_px, start_frame)
         writer = DatasetWriter(out_dir, config.image_format)
         labeller = _Labeller(config, writer, source.width_px, source.height_px, box, road_widths or {})
         frames, status, message, running = 0, "complete", "", True
         try:
             for k, bgr, gray in source:
-                if max_frames is not None and k >= max_frames:
+                if k < start_frame:
+                    continue
+                if max_frames is not None and k >= start_frame + max_frames:
                     break
                 frames = k + 1
                 if running:
@@ -283,15 +293,19 @@ def label_video(source_path, box, out_dir, config: LabelConfig = LabelConfig(), 
         except BaseException as exc:
             status, message = "interrupted", f"{type(exc).__name__}: {exc}"
             labeller.finish(frames - 1, f"labelling interrupted at frame {frames - 1}")
-            _finish(writer, labeller, source_path, box, config, frames, status, message, started)
+            _finish(writer, labeller, source_path, box, config, frames, status, message, started, start_frame)
             raise
+        if frames <= start_frame:
+            shutil.rmtree(writer.tmp_dir, ignore_errors=True)
+            raise UserError(f"{source_path} ended after {frames} frames, before the start frame {start_frame}")
         labeller.finish(frames - 1, f"video damaged after frame {frames - 1}" if status == "partial" else "")
-        return _finish(writer, labeller, source_path, box, config, frames, status, message, started)
+        return _finish(writer, labeller, source_path, box, config, frames, status, message, started, start_frame)
     finally:
         source.close()
 
 
-def _finish(writer, labeller, source_path, box, config, frames, status, message, started) -> LabelSummary:
+def _finish(writer, labeller, source_path, box, config, frames, status, message, started,
+            start_frame: int = 0) -> LabelSummary:
     if labeller.lost_reason and not message:
         message = labeller.lost_reason
     reasons: dict[str, int] = {}
@@ -299,10 +313,12 @@ def _finish(writer, labeller, source_path, box, config, frames, status, message,
         key = _summarise_reason(reason)
         reasons[key] = reasons.get(key, 0) + 1
     seconds = time.perf_counter() - started
-    meta = {"source": str(source_path), "box": [float(v) for v in box], "method": config.method,
+    meta = {"source": str(source_path), "box": [float(v) for v in box], "start_frame": start_frame,
+            "method": config.method,
             "parameters": config.to_dict(), "frame_width_px": labeller.width,
             "frame_height_px": labeller.height, "frames": frames, "status": status, "message": message,
             "skip_reasons": reasons, "seconds": round(seconds, 3),
             "min_motion_px": labeller.rules.min_motion_px, "stop_distance_px": labeller.rules.stop_distance_px}
     path = writer.finish(meta)
-    return LabelSummary(path, frames, len(writer.labels), len(writer.skipped), status, message, seconds, reasons)
+    return LabelSummary(path, frames - start_frame, len(writer.labels), len(writer.skipped), status, message,
+                        seconds, reasons)

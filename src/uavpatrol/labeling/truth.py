@@ -43,12 +43,15 @@ def read_columns(path, required=("frame",)) -> dict[str, np.ndarray]:
     return {name: values[order] for name, values in columns.items()}
 
 
-def first_box(path) -> tuple[float, float, float, float]:
-    """The navigator box ``(x, y, w, h)`` [px] of the first row of a truth.csv."""
+def first_box(path, frame: int = 0) -> tuple[float, float, float, float]:
+    """The navigator box ``(x, y, w, h)`` [px] of a truth.csv's row for ``frame`` (default: frame 0)."""
     columns = read_columns(path, ("frame", "box_x", "box_y", "box_w", "box_h"))
-    box = tuple(float(columns[c][0]) for c in ("box_x", "box_y", "box_w", "box_h"))
+    rows = [i for i, f in enumerate(columns["frame"]) if int(f) == frame]
+    if not rows:
+        raise UserError(f"{path} has no row for frame {frame}; give --box X,Y,W,H instead")
+    box = tuple(float(columns[c][rows[0]]) for c in ("box_x", "box_y", "box_w", "box_h"))
     if not all(math.isfinite(v) for v in box):
-        raise UserError(f"the first row of {path} has no complete box; give --box X,Y,W,H instead")
+        raise UserError(f"the row of frame {frame} in {path} has no complete box; give --box X,Y,W,H instead")
     return box
 
 
