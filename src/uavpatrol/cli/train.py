@@ -51,6 +51,8 @@ def register(subparsers) -> None:
     p.add_argument("--direction-weight", type=float, default=1.0)
     p.add_argument("--translation-weight", type=float, default=1.0)
     p.add_argument("--no-augment", action="store_true", help="train on the views as they are")
+    p.add_argument("--max-rotation", type=float, default=12.0, metavar="DEG",
+                   help="rotation augmentation range +-DEG, as if the drone had yawed (default 12; 0 = off)")
     p.add_argument("--frame-step", type=int, default=1,
                    help="train on every N-th labeled frame of each recording (consecutive frames are "
                         "near-duplicates; default 1)")
@@ -72,8 +74,9 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         loss = LossConfig(direction_weight=args.direction_weight, translation_weight=args.translation_weight)
+        augment = AugmentConfig(enabled=not args.no_augment, max_rotation_deg=args.max_rotation)
     except ValueError as exc:
-        raise UserError(str(exc)) from exc
+        raise UserError(f"{exc} (check --direction-weight, --translation-weight and --max-rotation)") from exc
     model_args = dict(args.model_arg)
     if args.init and not model_args:
         from uavpatrol.training.checkpoint import read_checkpoint, resolve_checkpoint_path
@@ -84,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
         frame_step=args.frame_step, balance=args.balance, lr_schedule=args.lr_schedule,
         val_data=tuple(args.val_data), val_fraction=args.val_fraction, epochs=args.epochs,
         batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device, threads=args.threads,
-        progress=not args.no_progress, loss=loss, augment=AugmentConfig(enabled=not args.no_augment),
+        progress=not args.no_progress, loss=loss, augment=augment,
     )
     summary = train(config)
     print(f"run {summary['run']}: best loss {summary['best_val_loss']:.4f} at epoch {summary['best_epoch']}")
