@@ -9,7 +9,8 @@ from hypothesis import strategies as st
 from uavpatrol.control.command import HOLD, Telemetry
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.controller import (
-    PatrolController, choose_candidate, confidence, lone_component_mean_density, patrol_target,
+    PatrolController, choose_candidate, confidence, instructed_side_candidates, lone_component_mean_density,
+    patrol_target,
 )
 from uavpatrol.control.instructions import Button, Instruction
 from uavpatrol.control.state_machine import PatrolState
@@ -221,3 +222,41 @@ def test_config_validation_names_the_field():
     with pytest.raises(ValueError, match="unknown key"):
         ControllerConfig.from_dict({"speed": 3})
     assert ControllerConfig.from_dict(ControllerConfig().to_dict()) == ControllerConfig()
+
+
+FAINT_LEFT = Mixture(np.array([0.92, 0.06, 0.02]), np.array([0.0, 0.45, -0.5]))
+"""Straight on, plus the faint left branch a trained mixture gives a junction (6 % weight)."""
+
+
+def test_near_an_instructed_turn_a_faint_branch_on_its_side_is_taken():
+    # relative density of the left run peaks at 0.06 (> 0.05); the right one at 0.02 (< 0.05)
+    (side,) = instructed_side_candidates(FAINT_LEFT, 1.0, candidates(FAINT_LEFT, 0.3), ControllerConfig())
+    assert side.direction == pytest.approx(0.4545, abs=1e-3) and 0.05 < side.mean_density < 0.06
+    assert instructed_side_candidates(FAINT_LEFT, -1.0, candidates(FAINT_LEFT, 0.3), ControllerConfig()) == []
+    assert instructed_side_candidates(FAINT_LEFT, 0.1, [], ControllerConfig()) == []  # not a turn
+
+    near = patrolling()
+    near.handle(Instruction(yaw_rad=NORTH + math.pi / 2, point_m=(0.0, 20.0)))  # 20 m ahead: within 25 m
+    assert step_with(near, FAINT_LEFT).chosen.direction == pytest.approx(0.4545, abs=1e-3)
+    far = patrolling()
+    far.handle(Instruction(yaw_rad=NORTH + math.pi / 2, point_m=(0.0, 40.0)))  # in the zone, not yet near
+    assert step_with(far, FAINT_LEFT).chosen.direction == pytest.approx(0.0, abs=1e-3)
+    assert step_with(patrolling(), FAINT_LEFT).chosen.direction == pytest.approx(0.0, abs=1e-3)
+
+
+def test_a_turn_into_the_branch_goes_on_when_the_branch_leaves_the_view():
+    controller = patrolling()
+    controller.handle(Instruction(yaw_rad=NORTH + math.pi / 2, point_m=(0.0, 20.0)))
+    assert step_with(controller, FAINT_LEFT, t=0.0).chosen.direction == pytest.approx(0.4545, abs=1e-3)
+    # next frames show only the road ahead: keep turning left (at most 45 deg), for 3 s
+    ahead = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.0, -0.5, 0.5]))
+    out = step_with(controller, ahead, yaw=NORTH + 0.3, t=1.0)
+    assert out.chosen.direction == pytest.approx(0.5)
+    assert step_with(controller, ahead, yaw=NORTH + 1.2, t=2.0).chosen.direction == pytest.approx(
+        (math.pi / 2 - 1.2) / (math.pi / 2))  # the rest of the turn: 21.2 deg
+    # heading within 20 deg of the instruction: back to the network's straightest
+    assert step_with(controller, ahead, yaw=NORTH + 1.3, t=2.5).chosen.direction == pytest.approx(0.0, abs=1e-3)
+    late = patrolling()
+    late.handle(Instruction(yaw_rad=NORTH + math.pi / 2, point_m=(0.0, 20.0)))
+    step_with(late, FAINT_LEFT, t=0.0)
+    assert step_with(late, ahead, yaw=NORTH + 0.3, t=3.5).chosen.direction == pytest.approx(0.0, abs=1e-3)

@@ -79,6 +79,24 @@ class ControllerConfig:
     """An instruction is carried out once the heading is within this angle [rad] of it ..."""
     instruction_pass_m: float = 10.0
     """... and (map instructions) the drone is this far [m] past the point along the heading."""
+    instruction_candidate_threshold: float = 0.05
+    """Within ``instruction_turn_radius_m`` of a map instruction's point, a weaker run of
+    relative density above this [0-1] on the instructed side also counts as a candidate:
+    the user says a branch is there, so the network's faint evidence for it is enough.
+    (Walkers turn at few of the junctions they pass, so a trained mixture gives a side
+    branch only a few per cent of its weight.)"""
+    instruction_turn_radius_m: float = 25.0
+    """How near [m] the (noisy) position must be to a map instruction's point for weak
+    candidates and committed turns; farther out a faint side run is more likely a field
+    edge than the branch (on tuning worlds a 60 m radius turned the drone into fields)."""
+    instruction_min_turn: float = 0.15
+    """... if it is at least this far from straight (normalised direction, 0.15 = 13.5 deg)."""
+    turn_commit_s: float = 3.0
+    """Once the instructed branch has been chosen, keep turning towards the instruction for
+    up to this long [s] when the branch drops out of the next frames (it leaves the view as
+    the drone turns into it), until the heading is within ``instruction_done_rad``."""
+    turn_commit_direction: float = 0.5
+    """Largest normalised direction (0.5 = 45 deg) steered while committed to a turn."""
     junction_min_frames: int = 3
     """Frames with two or more candidates that make a junction (fewer are noise)."""
     junction_clear_frames: int = 5
@@ -123,6 +141,12 @@ class ControllerConfig:
         check("instruction_match_rad", 0 < self.instruction_match_rad < math.pi / 2, "in (0, pi/2)")
         check("instruction_done_rad", 0 < self.instruction_done_rad < math.pi / 2, "in (0, pi/2)")
         check("instruction_pass_m", self.instruction_pass_m >= 0, ">= 0")
+        check("instruction_candidate_threshold", 0 < self.instruction_candidate_threshold <= self.candidate_threshold,
+              "in (0, candidate_threshold]")
+        check("instruction_min_turn", 0 <= self.instruction_min_turn < 1, "in [0, 1)")
+        check("turn_commit_s", 0 <= self.turn_commit_s <= 30, "in [0, 30] s")
+        check("instruction_turn_radius_m", self.instruction_turn_radius_m > 0, "positive")
+        check("turn_commit_direction", 0 < self.turn_commit_direction <= 1, "in (0, 1]")
         for name in ("junction_min_frames", "junction_clear_frames", "junction_settle_frames"):
             check(name, isinstance(getattr(self, name), int) and getattr(self, name) >= 1, "an integer >= 1")
         check("junction_settle_frames", self.junction_settle_frames >= self.junction_clear_frames,

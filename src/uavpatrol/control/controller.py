@@ -54,6 +54,19 @@ def choose_candidate(cands, desired_direction: float | None) -> Candidate | None
     return min(cands, key=lambda c: (abs(c.direction - target), abs(c.direction)), default=None)
 
 
+def instructed_side_candidates(mixture: Mixture, desired_direction: float, strong, config) -> list[Candidate]:
+    """Weak runs (relative density above ``config.instruction_candidate_threshold``) on the
+    side of ``desired_direction``, at least ``instruction_min_turn`` from straight and not
+    overlapping a ``strong`` candidate: the branches an instruction may take."""
+    if abs(desired_direction) < config.instruction_min_turn:
+        return []
+    weak = candidates(mixture, config.instruction_candidate_threshold, config.grid_points)
+    return [c for c in weak
+            if math.copysign(1.0, c.direction) == math.copysign(1.0, desired_direction)
+            and abs(c.direction) >= config.instruction_min_turn
+            and not any(s.start <= c.end and c.start <= s.end for s in strong)]
+
+
 def lone_component_mean_density(threshold: float) -> float:
     """Mean relative density over the run above ``threshold`` of one component carrying all the weight.
 
@@ -106,6 +119,8 @@ class PatrolController:
         self._breach_was = None
         self._notes: list[str] = []
         self._instruction_events: list[tuple[str, int]] = []
+        self._commit: tuple[int, float] | None = None
+        """(instruction id, until time [s]) of a turn into an instructed branch under way."""
 
     @property
     def state(self) -> PatrolState:
@@ -185,7 +200,13 @@ class PatrolController:
         guidance = self.instructions.update(telemetry, [c.direction for c in cands])
         self._notes += [f"instruction {i} {what}" for what, i in guidance.events]
         self._instruction_events += guidance.events
-        chosen = choose_candidate(cands, guidance.desired_direction)
+        desired = guidance.desired_direction
+        near_turn = (guidance.in_map_zone and desired is not None and guidance.distance_m is not None
+                     and guidance.distance_m <= cfg.instruction_turn_radius_m)
+        if near_turn:
+            cands = cands + tuple(instructed_side_candidates(mixture, desired, cands, cfg))
+        chosen = choose_candidate(cands, desired)
+        chosen = self._committed_turn(telemetry.time_s, guidance.instruction_id, desired, chosen, near_turn)
         factor = 1.0
         if guidance.in_map_zone and guidance.desired_direction is not None:
             match = cfg.instruction_match_rad / DIRECTION_FULL_SCALE_RAD
@@ -199,6 +220,26 @@ class PatrolController:
         self.previous = command
         return ControlStep(command, PatrolState.PATROLLING, "patrol", cands, chosen,
                            guidance.desired_direction, guidance.instruction_id)
+
+    def _committed_turn(self, now_s: float, instruction_id, desired, chosen: Candidate | None,
+                        near_turn: bool) -> Candidate | None:
+        """``chosen``, or while a turn into an instructed branch is under way and this frame
+        offers nothing on that side, a steering target towards the instruction. A turn is
+        committed to only near a map instruction's point (``near_turn``)."""
+        cfg = self.config
+        on_side = (near_turn and chosen is not None and abs(desired) >= cfg.instruction_min_turn
+                   and abs(chosen.direction) >= cfg.instruction_min_turn
+                   and math.copysign(1.0, chosen.direction) == math.copysign(1.0, desired))
+        if on_side:
+            self._commit = (instruction_id, now_s + cfg.turn_commit_s)
+            return chosen
+        commit = self._commit
+        done = desired is None or abs(desired) * DIRECTION_FULL_SCALE_RAD <= cfg.instruction_done_rad
+        if commit is None or commit[0] != instruction_id or now_s > commit[1] or done:
+            self._commit = None
+            return chosen
+        direction = max(-cfg.turn_commit_direction, min(cfg.turn_commit_direction, desired))
+        return Candidate(direction=direction, mean_density=cfg.candidate_threshold, start=direction, end=direction)
 
     def _return(self, telemetry: Telemetry) -> ControlStep:
         target, distance = safety.return_home_command(telemetry, self.home_m, self.config)

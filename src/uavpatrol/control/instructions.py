@@ -168,6 +168,8 @@ class Guidance:
     """Inside a steering map instruction's zone (near its junction)."""
     events: tuple[tuple[str, int], ...] = ()
     """(``activated`` | ``done`` | ``missed`` | ``replaced``, instruction id), this frame."""
+    distance_m: float | None = None
+    """For a steering map instruction: the (noisy) distance [m] from the drone to its point."""
 
 
 @dataclass
@@ -277,8 +279,9 @@ class InstructionQueue:
         chosen = steering_now if steering_now is not None else steering
         if chosen is None or chosen.skips_left > 0:
             return Guidance(None, None if chosen is None else chosen.id, False, tuple(events))
+        distance = math.dist(telemetry.position_m, chosen.instruction.point_m) if chosen.instruction.on_map else None
         return Guidance(self._relative_direction(chosen, telemetry), chosen.id,
-                        chosen.instruction.on_map, tuple(events))
+                        chosen.instruction.on_map, tuple(events), distance)
 
     # --- helpers ----------------------------------------------------------------------------
     @staticmethod
