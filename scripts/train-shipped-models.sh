@@ -1,37 +1,51 @@
 #!/usr/bin/env bash
 # Reproduces the models shipped in src/uavpatrol/assets (see docs/model-card.md):
 # simulator footage -> auto-labels (never simulator truth) -> UAVPatrolNet and the baselines.
-# About 1.5 hours on a 2-core CPU. Every step resumes when run again.
+# About 4 hours on a 2-core CPU (data ~40 min, UPN+DroNet ~2.5 h, TrailNet ~40 min). Every
+# step resumes when run again. TrailNet is still the earlier run on the first 18 recordings.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 U=.venv/bin/uavpatrol
 COMMON=(--batch-size 32 --val-fraction 0.15 --no-progress)
 
-# 18 training recordings (world seeds 10-27), 4 held-out test recordings (seeds 1000-1003).
+# 18 training recordings (world seeds 10-27), 40 that start 10-30 m before a junction
+# (seeds 28-67), 4 held-out test recordings (seeds 1000-1003).
 $U dataset build --worlds 10-27 --frames 900 --altitudes 50,60,70,60 --pitches 0,0,0,15 --out runs/data/train
+$U dataset build --worlds 28-67 --frames 900 --junctions --seed 100 --altitudes 50,60,70,60 --pitches 0,0,0,15 \
+    --out runs/data/train-j
 $U dataset build --worlds 1000-1003 --held-out --frames 900 --seed 500 --out runs/data/test
+DATA=(runs/data/train/*/labeled runs/data/train-j/*/labeled)
 
-# UAVPatrolNet at deployment size: 10 epochs at lr 1e-3 on every 3rd frame, then 6 at 3e-4 on every 2nd.
-$U train --data runs/data/train/*/labeled --model uavpatrolnet --model-arg head_channels=16 \
-    --model-arg "direction_hidden=[256,100]" --model-arg translation_hidden=256 \
-    --out runs/models/uavpatrolnet --epochs 10 --lr 1e-3 --frame-step 3 --threads 2 --seed 0 "${COMMON[@]}"
-$U train --data runs/data/train/*/labeled --model uavpatrolnet --init runs/models/uavpatrolnet \
-    --out runs/models/uavpatrolnet-ft --epochs 6 --lr 3e-4 --frame-step 2 --threads 2 --seed 1 "${COMMON[@]}"
+# UAVPatrolNet at deployment size and DroNet, by the same recipe (run side by side, one
+# thread each, ~2.5 h on 2 cores): 7 epochs of a 10-epoch cosine schedule at lr 1e-3 on
+# every 2nd frame, direction-balanced sampling (--balance 0.5), no rotation; then 6 epochs
+# (cosine from 5e-4) with rotation augmentation (+-12 deg) from the last weights.
+STAGE1=(--batch-size 32 --val-fraction 0.15 --frame-step 2 --epochs 10 --lr 1e-3 --lr-schedule cosine
+        --balance 0.5 --max-rotation 0 --threads 1 --seed 0 --no-progress)
+STAGE2=(--batch-size 32 --val-fraction 0.15 --frame-step 2 --epochs 6 --lr 5e-4 --lr-schedule cosine
+        --balance 0.5 --max-rotation 12 --threads 1 --seed 1 --no-progress)
+UPN_ARGS=(--model-arg head_channels=16 --model-arg "direction_hidden=[256,100]" --model-arg translation_hidden=256)
+# Stage 1 was stopped after epoch 7 (last.pt) to make time for stage 2; a run of all 10
+# epochs is the reproducible choice when time allows.
+$U train --data "${DATA[@]}" --model uavpatrolnet "${UPN_ARGS[@]}" --out runs/models2/uavpatrolnet "${STAGE1[@]}" &
+$U train --data "${DATA[@]}" --model dronet --out runs/models2/dronet "${STAGE1[@]}" &
+wait
+$U train --data "${DATA[@]}" --model uavpatrolnet --init runs/models2/uavpatrolnet/last.pt \
+    --out runs/models2/uavpatrolnet-rot "${STAGE2[@]}" &
+$U train --data "${DATA[@]}" --model dronet --init runs/models2/dronet/last.pt \
+    --out runs/models2/dronet-rot "${STAGE2[@]}" &
+wait
 
-# Baselines on the same data.
-$U train --data runs/data/train/*/labeled --model dronet --out runs/models/dronet \
-    --epochs 10 --lr 1e-3 --frame-step 3 --threads 1 --seed 0 "${COMMON[@]}"
-$U train --data runs/data/train/*/labeled --model dronet --init runs/models/dronet --out runs/models/dronet-ft \
-    --epochs 6 --lr 3e-4 --frame-step 2 --threads 1 --seed 1 "${COMMON[@]}"
 # TrailNet diverged at lr 1e-3 after epoch 2; its best (epoch 2) is fine-tuned at 3e-4.
 $U train --data runs/data/train/*/labeled --model trailnet --out runs/models/trailnet \
     --epochs 2 --lr 1e-3 --frame-step 3 --threads 1 --seed 0 "${COMMON[@]}"
 $U train --data runs/data/train/*/labeled --model trailnet --init runs/models/trailnet --out runs/models/trailnet-ft \
     --epochs 5 --lr 3e-4 --frame-step 3 --threads 1 --seed 1 "${COMMON[@]}"
 
-for m in uavpatrolnet dronet trailnet; do
-  $U export --model runs/models/$m-ft --out src/uavpatrol/assets/$m.onnx
+for m in uavpatrolnet dronet; do
+  $U export --model runs/models2/$m-rot --out src/uavpatrol/assets/$m.onnx
 done
-cp runs/models/uavpatrolnet-ft/best.pt src/uavpatrol/assets/uavpatrolnet.pt
-$U evaluate --data runs/data/test/*/labeled --models runs/models/uavpatrolnet-ft runs/models/dronet-ft \
+$U export --model runs/models/trailnet-ft --out src/uavpatrol/assets/trailnet.onnx
+cp runs/models2/uavpatrolnet-rot/best.pt src/uavpatrol/assets/uavpatrolnet.pt
+$U evaluate --data runs/data/test/*/labeled --models runs/models2/uavpatrolnet-rot runs/models2/dronet-rot \
     runs/models/trailnet-ft --out runs/eval --overlays 4
