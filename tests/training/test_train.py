@@ -125,3 +125,16 @@ def test_fine_tuning_starts_from_the_given_weights(recordings, tmp_path):
     with pytest.raises(UserError, match="same --model-arg"):
         train(_config(recordings, tmp_path / "other", epochs=1, init=str(tmp_path / "base"),
                       model_args={**TINY, "translation_hidden": 16}))
+
+
+def test_fine_tuning_with_frozen_batchnorm_keeps_the_statistics_of_the_initial_weights(recordings, tmp_path):
+    train(_config(recordings, tmp_path / "base", epochs=1))
+    tuned = train(_config(recordings, tmp_path / "tuned", epochs=1, init=str(tmp_path / "base" / "last.pt"),
+                          freeze_batchnorm=True, lr=1e-2))
+    assert tuned["history"]
+    a = read_checkpoint(tmp_path / "base" / "last.pt")["model_state"]
+    b = read_checkpoint(tmp_path / "tuned" / "last.pt")["model_state"]
+    stats = [k for k in a if k.endswith(("running_mean", "running_var"))]
+    assert stats and all(torch.equal(a[k], b[k]) for k in stats)
+    trained = [k for k in a if k.endswith("weight") and not k.startswith("perception.stem.bn")]
+    assert any(not torch.equal(a[k], b[k]) for k in trained)  # the weights did move

@@ -62,6 +62,8 @@ def register(subparsers) -> None:
     p.add_argument("--balance", type=float, default=0.0, metavar="S",
                    help="direction balancing in [0, 1]: draw rare large |direction| labels (turns) more "
                         "often (default 0: uniform)")
+    p.add_argument("--freeze-batchnorm", action="store_true",
+                   help="keep the batch-norm statistics of --init (fine-tuning on a few recordings)")
     p.add_argument("--lr-schedule", default="constant", choices=["constant", "cosine"],
                    help="constant lr, or cosine decay to 5%% of --lr over the epochs (default constant)")
     p.set_defaults(handler=run)
@@ -85,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
     config = TrainConfig(
         data=tuple(args.data), out=args.out, model=args.model, model_args=model_args, init=args.init,
         frame_step=args.frame_step, balance=args.balance, lr_schedule=args.lr_schedule,
+        freeze_batchnorm=args.freeze_batchnorm,
         val_data=tuple(args.val_data), val_fraction=args.val_fraction, epochs=args.epochs,
         batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device, threads=args.threads,
         progress=not args.no_progress, loss=loss, augment=augment,

@@ -43,10 +43,24 @@ class EpochTotals:
         return out
 
 
+def freeze_batchnorm_statistics(model: nn.Module) -> int:
+    """Put every batch-norm layer in eval mode (it normalises with, and no longer updates,
+    its running statistics; its scale and shift still train). Returns how many."""
+    layers = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
+    for layer in layers:
+        layer.eval()
+    return len(layers)
+
+
 def train_one_epoch(model: nn.Module, loss_fn, optimizer: torch.optim.Optimizer, batches: Iterable[Batch],
-                    device: torch.device, on_step: Callable[[float], None] | None = None) -> EpochTotals:
-    """One pass over ``batches`` with gradient steps; ``on_step(batch_loss)`` after each."""
+                    device: torch.device, on_step: Callable[[float], None] | None = None,
+                    freeze_batchnorm: bool = False) -> EpochTotals:
+    """One pass over ``batches`` with gradient steps; ``on_step(batch_loss)`` after each.
+    ``freeze_batchnorm`` keeps the batch-norm statistics as they are (fine-tuning on a
+    little data: re-estimated on a few recordings they no longer fit other roads)."""
     model.train()
+    if freeze_batchnorm:
+        freeze_batchnorm_statistics(model)
     totals = EpochTotals()
     for batch in batches:
         batch = batch.to(device)

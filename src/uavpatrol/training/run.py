@@ -69,6 +69,9 @@ class TrainConfig:
     """Direction balancing strength in [0, 1] (:mod:`uavpatrol.data.sampling`); 0 = uniform epochs."""
     lr_schedule: str = "constant"
     """``constant``, or ``cosine``: lr decays from ``lr`` to ``COSINE_FLOOR * lr`` over ``epochs``."""
+    freeze_batchnorm: bool = False
+    """Keep the batch-norm running statistics of ``init`` (fine-tuning on a few recordings:
+    re-estimated there, they cost the shipped model 25 points of D accuracy on another world)."""
 
     def __post_init__(self):
         if not self.data:
@@ -210,7 +213,7 @@ def _train(config: TrainConfig, ctx: distributed.DistContext) -> dict:
         def step(loss_value, bar=bar):
             bar.update(1)
             bar.set_postfix(loss=f"{loss_value:.4f}")
-        train_totals = train_one_epoch(net, loss_fn, optimizer, batches, ctx.device, step)
+        train_totals = train_one_epoch(net, loss_fn, optimizer, batches, ctx.device, step, config.freeze_batchnorm)
         bar.close()
         train_totals.all_reduce()
         val_totals = EpochTotals()

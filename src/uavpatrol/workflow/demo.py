@@ -89,7 +89,7 @@ def _model(config: DemoConfig, train_dirs, steps: Steps) -> Path:
         init, epochs, lr = None, config.full_epochs, 1e-3
     train(TrainConfig(data=tuple(str(d) for d in train_dirs), out=str(run), model="uavpatrolnet",
                       model_args=dict(COMPACT_ARGS), epochs=epochs, batch_size=32, lr=lr,
-                      threads=config.threads, init=init))
+                      threads=config.threads, init=init, freeze_batchnorm=init is not None))
     onnx_path, _, diff = export_checkpoint(run / "best.pt", run / "uavpatrolnet.onnx")
     print(f"  exported {onnx_path} (ONNX Runtime within {diff:.1e} of PyTorch)")
     return onnx_path
