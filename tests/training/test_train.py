@@ -138,3 +138,13 @@ def test_fine_tuning_with_frozen_batchnorm_keeps_the_statistics_of_the_initial_w
     assert stats and all(torch.equal(a[k], b[k]) for k in stats)
     trained = [k for k in a if k.endswith("weight") and not k.startswith("perception.stem.bn")]
     assert any(not torch.equal(a[k], b[k]) for k in trained)  # the weights did move
+
+
+def test_cosine_learning_rate_is_a_pure_function_of_the_epoch(recordings, tmp_path):
+    from uavpatrol.training.run import epoch_lr
+
+    config = _config(recordings, tmp_path / "x", epochs=3, lr=1e-3, lr_schedule="cosine")
+    assert [epoch_lr(config, e) for e in (1, 2, 3)] == pytest.approx([1e-3, 0.525e-3, 0.05e-3])
+    assert epoch_lr(_config(recordings, tmp_path / "y", epochs=3, lr=1e-3), 2) == 1e-3
+    with pytest.raises(UserError, match="--lr-schedule"):
+        _config(recordings, tmp_path / "z", lr_schedule="step")

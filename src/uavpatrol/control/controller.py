@@ -54,6 +54,13 @@ def choose_candidate(cands, desired_direction: float | None) -> Candidate | None
     return min(cands, key=lambda c: (abs(c.direction - target), abs(c.direction)), default=None)
 
 
+def on_instructed_side(direction: float, desired_direction: float, min_turn: float) -> bool:
+    """Whether ``direction`` turns the way ``desired_direction`` asks, both at least
+    ``min_turn`` from straight (normalised directions)."""
+    return (abs(direction) >= min_turn and abs(desired_direction) >= min_turn
+            and math.copysign(1.0, direction) == math.copysign(1.0, desired_direction))
+
+
 def instructed_side_candidates(mixture: Mixture, desired_direction: float, strong, config) -> list[Candidate]:
     """Weak runs (relative density above ``config.instruction_candidate_threshold``) on the
     side of ``desired_direction``, at least ``instruction_min_turn`` from straight and not
@@ -62,8 +69,7 @@ def instructed_side_candidates(mixture: Mixture, desired_direction: float, stron
         return []
     weak = candidates(mixture, config.instruction_candidate_threshold, config.grid_points)
     return [c for c in weak
-            if math.copysign(1.0, c.direction) == math.copysign(1.0, desired_direction)
-            and abs(c.direction) >= config.instruction_min_turn
+            if on_instructed_side(c.direction, desired_direction, config.instruction_min_turn)
             and not any(s.start <= c.end and c.start <= s.end for s in strong)]
 
 
@@ -227,9 +233,8 @@ class PatrolController:
         offers nothing on that side, a steering target towards the instruction. A turn is
         committed to only near a map instruction's point (``near_turn``)."""
         cfg = self.config
-        on_side = (near_turn and chosen is not None and abs(desired) >= cfg.instruction_min_turn
-                   and abs(chosen.direction) >= cfg.instruction_min_turn
-                   and math.copysign(1.0, chosen.direction) == math.copysign(1.0, desired))
+        on_side = near_turn and chosen is not None and on_instructed_side(chosen.direction, desired,
+                                                                          cfg.instruction_min_turn)
         if on_side:
             self._commit = (instruction_id, now_s + cfg.turn_commit_s)
             return chosen

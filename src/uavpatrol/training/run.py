@@ -71,7 +71,7 @@ class TrainConfig:
     """``constant``, or ``cosine``: lr decays from ``lr`` to ``COSINE_FLOOR * lr`` over ``epochs``."""
     freeze_batchnorm: bool = False
     """Keep the batch-norm running statistics of ``init`` (fine-tuning on a few recordings:
-    re-estimated there, they cost the shipped model 25 points of D accuracy on another world)."""
+    re-estimated there, they cost the shipped model 28 points of D accuracy on another world)."""
 
     def __post_init__(self):
         if not self.data:
