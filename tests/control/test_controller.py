@@ -45,7 +45,7 @@ def test_known_mixture_gives_known_candidate_and_target():
     assert confidence(cand, 0.3) == pytest.approx(0.9626809, abs=1e-6)
     target = patrol_target(cand, 0.125, 1.0, ControllerConfig())
     assert target.forward_mps == pytest.approx(8.0 * (0.2 + 0.8 * 0.9626809), abs=1e-5)  # 7.76116
-    assert target.yaw_rate_rps == pytest.approx(0.2020202 * math.pi / 2)  # 0.317333 rad/s, left
+    assert target.yaw_rate_rps == pytest.approx(0.6 * 0.2020202 * math.pi / 2)  # 0.190400 rad/s, left
     assert target.right_mps == pytest.approx(1.5)  # 12 m/s per unit translation x 0.125
 
 
@@ -54,10 +54,10 @@ def test_known_mixture_gives_known_commands_from_rest():
     commands = [controller.step(Telemetry(0.1 * i, (0, 0), NORTH), prediction(LONE, 0.125), 0.1 * i).command
                 for i in range(200)]
     # step 1: low-pass 0.1 x 7.761 = 0.776 m/s capped by 3 m/s^2 -> 0.3; lateral by 4 m/s^2 -> 0.4;
-    # yaw rate 0.3173 capped by 3 rad/s^2 -> 0.3
-    assert commands[0].as_tuple() == pytest.approx((0.3, 0.4, 0.3))
-    assert commands[1].as_tuple() == pytest.approx((0.6, 0.8, 0.3173326))
-    assert commands[-1].as_tuple() == pytest.approx((7.761158, 1.5, 0.3173326), abs=1e-5)
+    # yaw rate 0.6/s x 0.3173 rad = 0.1904 rad/s, within 3 rad/s^2 x 0.1 s
+    assert commands[0].as_tuple() == pytest.approx((0.3, 0.4, 0.1903996))
+    assert commands[1].as_tuple() == pytest.approx((0.6, 0.8, 0.1903996))
+    assert commands[-1].as_tuple() == pytest.approx((7.761158, 1.5, 0.1903996), abs=1e-5)
 
 
 def step_with(controller, mixture, yaw=NORTH, position=(0.0, 0.0), t=0.0):

@@ -48,8 +48,11 @@ class ControllerConfig:
     """Speed factor inside a map instruction's zone while its branch is not yet a candidate."""
 
     # --- steering ---------------------------------------------------------------------------
-    yaw_gain_per_s: float = 1.0
-    """Yaw rate [rad/s] per radian of chosen direction (the paper's alpha)."""
+    yaw_gain_per_s: float = 0.6
+    """Yaw rate [rad/s] per radian of chosen direction (the paper's alpha). 0.6 rather than
+    1.0: on 12 tuning worlds (900-911) the learned policy's direction score rose from 90.3 %
+    to 91.9 % and its completed routes from 4 to 5 (translation 94.2 % -> 93.6 %): the
+    network's frame-to-frame direction noise is turned into less heading wander."""
     lateral_gain_mps: float = 12.0
     """Lateral speed [m/s] for a predicted translation of 1 (road at the image edge).
 
