@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import signal
 import socket
@@ -69,7 +70,8 @@ def test_fly_serves_its_station_with_the_drone_moving_and_the_camera_at_10_fps(p
     instructions.write_text(json.dumps([{"turn_deg": 90, "label": "left at the first crossing"}]))
     fly = uavpatrol("fly", "--link", f"sim:127.0.0.1:{simulator}", "--model", "oracle", "--world", WORLD,
                     "--duration", "60", "--station-port", "0", "--station-token", TOKEN,
-                    "--instructions", str(instructions), "--log", str(tmp_path / "flight.jsonl"))
+                    "--instructions", str(instructions), "--log", str(tmp_path / "flight.jsonl"),
+                    env={**os.environ, "PYTHONFAULTHANDLER": "1"})
     try:
         url = wait_for_line(fly, r"ground station on (http://127\.0\.0\.1:\d+/)  \(control needs the token\)",
                             60).group(1)
@@ -93,7 +95,14 @@ def test_fly_serves_its_station_with_the_drone_moving_and_the_camera_at_10_fps(p
         print(f"fly + station: camera view {fps:.1f} fps over {(t1 - t0) / 1000:.1f} s")
     finally:
         fly.send_signal(signal.SIGINT)      # Ctrl-C: the drone holds, the flight ends
-        out, _ = fly.communicate(timeout=30)
+        try:
+            out, _ = fly.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            # Seen once in six full-suite runs: dump every thread's stack (faulthandler) so
+            # that the hang can be found, then fail.
+            fly.send_signal(signal.SIGABRT)
+            out, _ = fly.communicate(timeout=20)
+            pytest.fail(f"fly did not end within 60 s of Ctrl-C; its threads:\n{out[-6000:]}")
     assert fly.returncode == 0, out
     assert f"interrupted: the drone was told to hold; log {tmp_path / 'flight.jsonl'}" in out, out
     messages = read_flight_log(tmp_path / "flight.jsonl")[1]
