@@ -29,9 +29,15 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def _default_sigint():
+    # A shell starts background jobs with SIGINT ignored, and Python then never raises
+    # KeyboardInterrupt: give the child the terminal's default, as a user's Ctrl-C has.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def uavpatrol(*args, **kwargs):
     return subprocess.Popen([sys.executable, "-m", "uavpatrol.cli.main", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, **kwargs)
+                            stderr=subprocess.STDOUT, text=True, preexec_fn=_default_sigint, **kwargs)
 
 
 def wait_for_line(process, pattern: str, timeout_s: float) -> re.Match:
