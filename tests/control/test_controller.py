@@ -254,9 +254,32 @@ def test_a_turn_into_the_branch_goes_on_when_the_branch_leaves_the_view():
     assert out.chosen.direction == pytest.approx(0.5)
     assert step_with(controller, ahead, yaw=NORTH + 1.2, t=2.0).chosen.direction == pytest.approx(
         (math.pi / 2 - 1.2) / (math.pi / 2))  # the rest of the turn: 21.2 deg
-    # heading within 20 deg of the instruction: back to the network's straightest
-    assert step_with(controller, ahead, yaw=NORTH + 1.3, t=2.5).chosen.direction == pytest.approx(0.0, abs=1e-3)
+    assert step_with(controller, ahead, yaw=NORTH + 1.3, t=2.5).chosen.direction == pytest.approx(
+        (math.pi / 2 - 1.3) / (math.pi / 2))  # 15.5 deg to go
+    # heading within 5 deg of the instruction: back to the network's straightest
+    assert step_with(controller, ahead, yaw=NORTH + 1.5, t=2.8).chosen.direction == pytest.approx(0.0, abs=1e-3)
     late = patrolling()
     late.handle(Instruction(yaw_rad=NORTH + math.pi / 2, point_m=(0.0, 20.0)))
     step_with(late, FAINT_LEFT, t=0.0)
     assert step_with(late, ahead, yaw=NORTH + 0.3, t=3.5).chosen.direction == pytest.approx(0.0, abs=1e-3)
+
+
+def test_at_the_instruction_point_the_turn_is_taken_even_without_a_visible_branch():
+    ahead = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.0, -0.5, 0.5]))
+    controller = patrolling()
+    controller.handle(Instruction(yaw_rad=NORTH - math.pi / 2, point_m=(1.0, 20.0)))  # right, 20 m ahead
+    assert step_with(controller, ahead, position=(0.0, 0.0), t=0.0).chosen.direction == pytest.approx(0.0, abs=1e-3)
+    # 6 m before the point (lead 5 m): still the road ahead
+    assert step_with(controller, ahead, position=(0.0, 14.0), t=1.0).chosen.direction == pytest.approx(0.0, abs=1e-3)
+    # 4 m before it, though the network shows no branch: turn right, at most 45 deg
+    assert step_with(controller, ahead, position=(0.0, 16.0), t=1.5).chosen.direction == pytest.approx(-0.5)
+    # the instruction is consumed 10 m past the point; the turn goes on to within 5 deg
+    out = step_with(controller, ahead, yaw=NORTH - 1.3, position=(11.0, 20.0), t=3.0)
+    assert controller.instructions.status(1) == "done"
+    assert out.chosen.direction == pytest.approx(-(math.pi / 2 - 1.3) / (math.pi / 2))
+    assert step_with(controller, ahead, yaw=NORTH - 1.52, position=(13.0, 20.0), t=3.2).chosen.direction == (
+        pytest.approx(0.0, abs=1e-3))
+    # a point behind the drone, but a straight instruction, never forces a turn
+    straight = patrolling()
+    straight.handle(Instruction(yaw_rad=NORTH + 0.1, point_m=(0.0, 2.0)))
+    assert step_with(straight, ahead, position=(0.0, 3.0)).chosen.direction == pytest.approx(0.0, abs=1e-3)

@@ -98,6 +98,15 @@ class ControllerConfig:
     """Once the instructed branch has been chosen, keep turning towards the instruction for
     up to this long [s] when the branch drops out of the next frames (it leaves the view as
     the drone turns into it), until the heading is within ``instruction_done_rad``."""
+    turn_commit_done_rad: float = math.radians(5)
+    """A committed turn ends once the heading is within this angle [rad] of the instruction's.
+    5 deg rather than the 20 deg that consumes an instruction: handed back to the network 20
+    deg off the new road, the drone often read the junction behind it as the road and
+    left the route (tuning worlds 900-919: routes completed 11 -> 15 of 20)."""
+    map_turn_lead_m: float = 5.0
+    """Near a map instruction that asks for a turn, commit to it once its point is this
+    close [m] ahead along the heading (or passed), even while the network shows no branch
+    on that side: the user's map says the branch is there."""
     turn_commit_direction: float = 0.5
     """Largest normalised direction (0.5 = 45 deg) steered while committed to a turn."""
     junction_min_frames: int = 3
@@ -149,6 +158,9 @@ class ControllerConfig:
         check("instruction_min_turn", 0 <= self.instruction_min_turn < 1, "in [0, 1)")
         check("turn_commit_s", 0 <= self.turn_commit_s <= 30, "in [0, 30] s")
         check("instruction_turn_radius_m", self.instruction_turn_radius_m > 0, "positive")
+        check("turn_commit_done_rad", 0 < self.turn_commit_done_rad < math.pi / 2, "in (0, pi/2)")
+        check("map_turn_lead_m", self.map_turn_lead_m >= -self.instruction_turn_radius_m,
+              ">= -instruction_turn_radius_m")
         check("turn_commit_direction", 0 < self.turn_commit_direction <= 1, "in (0, 1]")
         for name in ("junction_min_frames", "junction_clear_frames", "junction_settle_frames"):
             check(name, isinstance(getattr(self, name), int) and getattr(self, name) >= 1, "an integer >= 1")

@@ -29,7 +29,7 @@ from uavpatrol.control.command import HOLD, Command, Telemetry
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.instructions import Button, Instruction, InstructionQueue, button_command
 from uavpatrol.control.state_machine import PatrolEvent, PatrolState, PatrolStateMachine, Transition
-from uavpatrol.geometry.conventions import DIRECTION_FULL_SCALE_RAD
+from uavpatrol.geometry.conventions import DIRECTION_FULL_SCALE_RAD, wrap_angle_rad
 from uavpatrol.models.mixture import Candidate, Mixture, candidates
 
 
@@ -125,8 +125,8 @@ class PatrolController:
         self._breach_was = None
         self._notes: list[str] = []
         self._instruction_events: list[tuple[str, int]] = []
-        self._commit: tuple[int, float] | None = None
-        """(instruction id, until time [s]) of a turn into an instructed branch under way."""
+        self._commit: tuple[int, float, float] | None = None
+        """(instruction id, until time [s], target heading [rad]) of an instructed turn under way."""
 
     @property
     def state(self) -> PatrolState:
@@ -212,7 +212,7 @@ class PatrolController:
         if near_turn:
             cands = cands + tuple(instructed_side_candidates(mixture, desired, cands, cfg))
         chosen = choose_candidate(cands, desired)
-        chosen = self._committed_turn(telemetry.time_s, guidance.instruction_id, desired, chosen, near_turn)
+        chosen = self._committed_turn(telemetry, guidance, chosen, near_turn)
         factor = 1.0
         if guidance.in_map_zone and guidance.desired_direction is not None:
             match = cfg.instruction_match_rad / DIRECTION_FULL_SCALE_RAD
@@ -227,23 +227,38 @@ class PatrolController:
         return ControlStep(command, PatrolState.PATROLLING, "patrol", cands, chosen,
                            guidance.desired_direction, guidance.instruction_id)
 
-    def _committed_turn(self, now_s: float, instruction_id, desired, chosen: Candidate | None,
+    def _committed_turn(self, telemetry: Telemetry, guidance, chosen: Candidate | None,
                         near_turn: bool) -> Candidate | None:
-        """``chosen``, or while a turn into an instructed branch is under way and this frame
-        offers nothing on that side, a steering target towards the instruction. A turn is
-        committed to only near a map instruction's point (``near_turn``)."""
+        """``chosen``, or while a turn asked for by a map instruction is under way and this
+        frame offers nothing on that side, a steering target towards the instruction.
+
+        A turn is committed to near a map instruction's point (``near_turn``) once the
+        network shows a branch on the instructed side, or once the (noisy) position is
+        within ``map_turn_lead_m`` of the point along the heading even if it shows none
+        (the user says the branch is there). It lasts until the heading is within
+        ``turn_commit_done_rad`` of the instruction's, or ``turn_commit_s`` after the
+        last frame that renewed it.
+        """
         cfg = self.config
-        on_side = near_turn and chosen is not None and on_instructed_side(chosen.direction, desired,
-                                                                          cfg.instruction_min_turn)
-        if on_side:
-            self._commit = (instruction_id, now_s + cfg.turn_commit_s)
-            return chosen
+        now_s, desired = telemetry.time_s, guidance.desired_direction
+        if near_turn and abs(desired) >= cfg.instruction_min_turn:
+            on_side = chosen is not None and on_instructed_side(chosen.direction, desired, cfg.instruction_min_turn)
+            at_point = guidance.ahead_m is not None and guidance.ahead_m <= cfg.map_turn_lead_m
+            if on_side or at_point:
+                target_yaw = float(wrap_angle_rad(telemetry.yaw_rad + desired * DIRECTION_FULL_SCALE_RAD))
+                self._commit = (guidance.instruction_id, now_s + cfg.turn_commit_s, target_yaw)
+                if on_side:
+                    return chosen
         commit = self._commit
-        done = desired is None or abs(desired) * DIRECTION_FULL_SCALE_RAD <= cfg.instruction_done_rad
-        if commit is None or commit[0] != instruction_id or now_s > commit[1] or done:
+        if commit is None:
+            return chosen
+        remaining = float(wrap_angle_rad(commit[2] - telemetry.yaw_rad)) / DIRECTION_FULL_SCALE_RAD
+        if now_s > commit[1] or abs(remaining) * DIRECTION_FULL_SCALE_RAD <= cfg.turn_commit_done_rad:
             self._commit = None
             return chosen
-        direction = max(-cfg.turn_commit_direction, min(cfg.turn_commit_direction, desired))
+        if chosen is not None and on_instructed_side(chosen.direction, remaining, cfg.instruction_min_turn):
+            return chosen
+        direction = max(-cfg.turn_commit_direction, min(cfg.turn_commit_direction, remaining))
         return Candidate(direction=direction, mean_density=cfg.candidate_threshold, start=direction, end=direction)
 
     def _return(self, telemetry: Telemetry) -> ControlStep:

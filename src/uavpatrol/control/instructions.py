@@ -143,6 +143,13 @@ def button_command(button: Button) -> Instruction | PatrolEvent:
             Button.RETURN_HOME: PatrolEvent.RETURN_HOME}[button]
 
 
+def point_ahead_m(telemetry: Telemetry, point_m) -> float:
+    """How far [m] ``point_m`` lies ahead of ``telemetry``'s position along its heading
+    (negative: behind)."""
+    x, y = telemetry.position_m
+    return (point_m[0] - x) * math.cos(telemetry.yaw_rad) + (point_m[1] - y) * math.sin(telemetry.yaw_rad)
+
+
 @dataclass
 class _Progress:
     """Book-keeping of one queued instruction."""
@@ -170,6 +177,9 @@ class Guidance:
     """(``activated`` | ``done`` | ``missed`` | ``replaced``, instruction id), this frame."""
     distance_m: float | None = None
     """For a steering map instruction: the (noisy) distance [m] from the drone to its point."""
+    ahead_m: float | None = None
+    """For a steering map instruction: how far [m] its point lies ahead of the drone along the
+    current heading (negative once passed), from the same noisy position."""
 
 
 @dataclass
@@ -279,9 +289,12 @@ class InstructionQueue:
         chosen = steering_now if steering_now is not None else steering
         if chosen is None or chosen.skips_left > 0:
             return Guidance(None, None if chosen is None else chosen.id, False, tuple(events))
-        distance = math.dist(telemetry.position_m, chosen.instruction.point_m) if chosen.instruction.on_map else None
+        distance = ahead = None
+        if chosen.instruction.on_map:
+            distance = math.dist(telemetry.position_m, chosen.instruction.point_m)
+            ahead = point_ahead_m(telemetry, chosen.instruction.point_m)
         return Guidance(self._relative_direction(chosen, telemetry), chosen.id,
-                        chosen.instruction.on_map, tuple(events), distance)
+                        chosen.instruction.on_map, tuple(events), distance, ahead)
 
     # --- helpers ----------------------------------------------------------------------------
     @staticmethod
