@@ -84,3 +84,19 @@ def test_fast_enough_for_flight():
         draw_prediction(image, T_JUNCTION, 0.2, label_direction=0.1, label_translation=0.0)
         durations.append(time.perf_counter() - start)
     assert np.median(durations) < 3e-3
+
+
+def test_on_a_camera_frame_the_fan_starts_at_the_drones_ground_point():
+    import numpy as np
+
+    from uavpatrol.evaluation.overlay import draw_prediction, draw_prediction_on_frame
+    from uavpatrol.models.mixture import Mixture
+
+    frame = np.full((225, 400, 3), 90, np.uint8)
+    mixture = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.5, -0.5]))
+    out = draw_prediction_on_frame(frame, mixture, 0.2)
+    # the network's band of a downward camera: rows 12-111, ending at the centre row
+    np.testing.assert_array_equal(out[12:112], draw_prediction(frame[12:112], mixture, 0.2))
+    np.testing.assert_array_equal(out[112:], frame[112:])
+    np.testing.assert_array_equal(out[:12], frame[:12])
+    assert (out[12:112] != frame[12:112]).any()

@@ -111,11 +111,14 @@ def test_frame_composer_pairs_frames_with_their_prediction_and_choice_and_skips_
     assert (magic, index, time_s) == (b"UPF1", 2, 0.2)
     image = cv2.imdecode(np.frombuffer(data[16:], np.uint8), cv2.IMREAD_COLOR)
     assert image.shape == (225, 400, 3)
-    # the chosen line is yellow along the left road, the straight candidate stays green
-    assert yellow_pixels(image, 0.5959596) >= 35 and yellow_pixels(image, 0.0) == 0
+    # The overlay is drawn on the network's band, rows 12-111: its fan starts at the drone's
+    # ground point (the centre row). The chosen line is yellow along the left road, the
+    # straight candidate stays green.
+    band = image[12:112]
+    assert yellow_pixels(band, 0.5959596) >= 35 and yellow_pixels(band, 0.0) == 0
     # The cyan translation tick sits at column_from_translation(0.5, 400) = 299.5 -> 300.
-    assert np.abs(image[218, 300].astype(int) - [255, 255, 0]).sum() < 90
-    holding = cv2.imdecode(np.frombuffer(comp.compose(job3)[16:], np.uint8), cv2.IMREAD_COLOR)
+    assert np.abs(band[93, 300].astype(int) - [255, 255, 0]).sum() < 90
+    holding = cv2.imdecode(np.frombuffer(comp.compose(job3)[16:], np.uint8), cv2.IMREAD_COLOR)[12:112]
     assert yellow_pixels(holding, 0.5959596) == 0 and yellow_pixels(holding, 0.0) == 0   # nothing chosen
     plain = cv2.imdecode(np.frombuffer(comp.compose(job4)[16:], np.uint8), cv2.IMREAD_COLOR)
     assert np.abs(plain.astype(int) - 90).max() < 10   # no overlay without a prediction

@@ -26,6 +26,7 @@ import cv2
 import numpy as np
 
 from uavpatrol.geometry.conventions import angle_from_direction, column_from_translation
+from uavpatrol.geometry.view import flight_view
 from uavpatrol.models.mixture import Mixture, candidates, direction_grid, relative_density, straightest
 
 GREEN = (0, 220, 0)
@@ -114,3 +115,17 @@ def draw_prediction(
         top = bottom - TICK_HEIGHT_PX - 2
         cv2.line(out, (column, top), (column, top - LABEL_TICK_HEIGHT_PX), WHITE, LINE_THICKNESS_PX, cv2.LINE_8)
     return out
+
+
+def draw_prediction_on_frame(frame_bgr: np.ndarray, mixture: Mixture, translation: float | None,
+                             **options) -> np.ndarray:
+    """:func:`draw_prediction` on the network's band of a whole camera frame
+    (:func:`uavpatrol.geometry.view.flight_view`), so that the fan starts at the drone's own
+    ground point (the frame centre for a downward camera); a copy of the frame."""
+    height, width = frame_bgr.shape[:2]
+    band = flight_view(width, height)
+    out = frame_bgr.copy()
+    rows = slice(band.y0, band.y0 + band.height)
+    out[rows] = draw_prediction(frame_bgr[rows], mixture, translation, **options)
+    return out
+

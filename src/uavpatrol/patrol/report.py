@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from uavpatrol.control.controller import ControlStep
-from uavpatrol.evaluation.overlay import draw_prediction
+from uavpatrol.evaluation.overlay import draw_prediction_on_frame
 from uavpatrol.fileio import atomic_write_bytes, atomic_write_json, atomic_write_text
 from uavpatrol.models.decode import Prediction
 from uavpatrol.patrol.route import Route
@@ -81,8 +81,8 @@ def overlay_frame(frame_bgr: np.ndarray, prediction: Prediction, step: ControlSt
                   time_s: float) -> np.ndarray:
     """The Fig. 6 overlay (density fan, candidates, chosen in yellow, translation bar) plus a status line."""
     chosen = None if step.chosen is None else step.chosen.direction
-    out = draw_prediction(frame_bgr, prediction.mixture, prediction.translation, chosen_direction=chosen,
-                          threshold=threshold)
+    out = draw_prediction_on_frame(frame_bgr, prediction.mixture, prediction.translation, chosen_direction=chosen,
+                                   threshold=threshold)
     status = f"{time_s:6.1f} s  {step.mode}"
     if step.instruction_id is not None:
         status += f"  instruction {step.instruction_id}"

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from uavpatrol.evaluation.overlay import draw_prediction
+from uavpatrol.evaluation.overlay import draw_prediction_on_frame
 from uavpatrol.models.mixture import Mixture
 from uavpatrol.station.protocol import encode_frame
 from uavpatrol.station.state import FLIGHT_THRESHOLD
@@ -97,8 +97,8 @@ class FrameComposer:
         if job.prediction is not None:
             p = job.prediction
             mixture = Mixture(np.array(p["weights"]), np.array(p["means"]), p["sigma"])
-            image = draw_prediction(image, mixture, p["translation"], chosen_direction=job.chosen_direction,
-                                    threshold=FLIGHT_THRESHOLD, straightest_if_none=False)
+            image = draw_prediction_on_frame(image, mixture, p["translation"], chosen_direction=job.chosen_direction,
+                                             threshold=FLIGHT_THRESHOLD, straightest_if_none=False)
         ok, encoded = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
         if not ok:
             raise ValueError(f"frame {job.index}: JPEG encoding failed")
