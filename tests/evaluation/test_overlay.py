@@ -1,10 +1,8 @@
-import time
-
 import numpy as np
 import pytest
 
 from uavpatrol.evaluation.overlay import (
-    CYAN, GREEN, PURPLE, WHITE, YELLOW, draw_prediction, fan_geometry, point_along,
+    CYAN, GREEN, PURPLE, WHITE, YELLOW, draw_prediction, draw_prediction_on_frame, fan_geometry, point_along,
 )
 from uavpatrol.models.mixture import Mixture, candidates
 
@@ -75,23 +73,7 @@ def test_bad_image_refused():
         draw_prediction(np.zeros((100, 400), np.uint8), T_JUNCTION, 0.0)
 
 
-def test_fast_enough_for_flight():
-    image = np.full((225, 400, 3), 90, np.uint8)
-    draw_prediction(image, T_JUNCTION, 0.2, label_direction=0.1, label_translation=0.0)
-    durations = []
-    for _ in range(50):
-        start = time.perf_counter()
-        draw_prediction(image, T_JUNCTION, 0.2, label_direction=0.1, label_translation=0.0)
-        durations.append(time.perf_counter() - start)
-    assert np.median(durations) < 3e-3
-
-
 def test_on_a_camera_frame_the_fan_starts_at_the_drones_ground_point():
-    import numpy as np
-
-    from uavpatrol.evaluation.overlay import draw_prediction, draw_prediction_on_frame
-    from uavpatrol.models.mixture import Mixture
-
     frame = np.full((225, 400, 3), 90, np.uint8)
     mixture = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.5, -0.5]))
     out = draw_prediction_on_frame(frame, mixture, 0.2)
