@@ -135,3 +135,29 @@ def test_fly_refuses_an_open_station_without_a_token_before_it_flies():
                             "--model", "oracle", "--station-token", "short"],
                            capture_output=True, text=True, timeout=60)
     assert short.returncode == 2 and "the station token must have 12..256 characters, got 5" in short.stderr
+
+
+def test_fly_started_in_the_background_ends_cleanly_on_sigterm(simulator, tmp_path):
+    # as `cmd &` starts it: SIGINT ignored, so only SIGTERM can end the flight
+    fly = subprocess.Popen(
+        [sys.executable, "-m", "uavpatrol.cli.main", "fly", "--link", f"sim:127.0.0.1:{simulator}", "--model",
+         "oracle", "--world", WORLD, "--duration", "60", "--log", str(tmp_path / "flight.jsonl")],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    try:
+        wait_for_line(fly, r"^flying oracle over ", 60)
+        deadline = time.monotonic() + 30
+        log = tmp_path / "flight.jsonl"
+        while not log.exists() or len(read_flight_log(log)[1]) < 20:
+            assert time.monotonic() < deadline, "no flight messages within 30 s"
+            time.sleep(0.2)
+        started = time.monotonic()
+        fly.send_signal(signal.SIGTERM)
+        out, _ = fly.communicate(timeout=30)
+    finally:
+        fly.kill()
+    assert fly.returncode == 0, out
+    assert f"interrupted: the drone was told to hold; log {tmp_path / 'flight.jsonl'}" in out, out
+    assert time.monotonic() - started < 20      # ended on the signal, not on --duration 60 s
+    # the log was closed whole: every line reads back
+    assert len(read_flight_log(tmp_path / "flight.jsonl")[1]) >= 20

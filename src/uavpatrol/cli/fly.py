@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
+import signal
 
 from uavpatrol.errors import UserError
 
@@ -73,6 +75,23 @@ def _station_config(args):
     return StationConfig(host=args.station_host, port=args.station_port, token=args.station_token)
 
 
+@contextlib.contextmanager
+def sigterm_as_interrupt():
+    """SIGTERM ends the flight as Ctrl-C does (the drone is told to hold, the log is closed).
+
+    A job started in the background (``cmd &`` in a script, many service managers) has
+    SIGINT ignored, so Ctrl-C cannot reach it; ``kill PID`` then stops it cleanly.
+    """
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def run(args) -> int:
     from uavpatrol.runtime.bus import MessageBus
     from uavpatrol.control.config import ControllerConfig
@@ -116,9 +135,11 @@ def run(args) -> int:
         station = start_station_thread(hub, station_config.host, station_config.port)
         print(f"ground station on {station.url}" + ("  (control needs the token)" if station_config.token else ""),
               flush=True)
-    print(f"flying {args.model} over {link.name}; Ctrl-C holds the drone and ends the flight", flush=True)
+    print(f"flying {args.model} over {link.name}; Ctrl-C (or SIGTERM) holds the drone and ends the flight",
+          flush=True)
     try:
-        stats = fly(link, policy, plan, bus)
+        with sigterm_as_interrupt():
+            stats = fly(link, policy, plan, bus)
     finally:
         if station is not None:
             station.stop()
