@@ -23,7 +23,8 @@ import time
 
 from uavpatrol.link import djiproto as dj
 from uavpatrol.link.base import DroneLink, LinkError
-from uavpatrol.link.framing import FramingError, UtfFrameDecoder, decode_utf_body, encode_json_utf
+from uavpatrol.link.framing import FramingError, decode_utf_body, encode_json_utf
+from uavpatrol.link.utf_stream import receive_utf_frames
 from uavpatrol.link.geo import GeoOrigin
 from uavpatrol.link.video import VideoSource
 
@@ -204,22 +205,9 @@ class DjiAppLink(DroneLink):
             self._read_telemetry(conn)
 
     def _read_telemetry(self, conn: socket.socket) -> None:
-        conn.settimeout(0.2)
-        decoder = UtfFrameDecoder()
-        with conn:
-            while not self._closing.is_set():
-                try:
-                    data = conn.recv(65536)
-                except socket.timeout:
-                    continue
-                except OSError as exc:
-                    self._report("link_lost", f"{self.name}: telemetry connection failed ({exc})")
-                    return
-                if not data:
-                    self._report("link_lost", f"{self.name}: the app closed its telemetry connection")
-                    return
-                for body in decoder.feed(data):
-                    self._handle(body)
+        why = receive_utf_frames(conn, self._closing, self._handle)
+        if why:
+            self._report("link_lost", f"{self.name}: the app's telemetry connection {why}")
 
     def _handle(self, body: bytes) -> None:
         try:

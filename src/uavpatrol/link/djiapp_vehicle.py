@@ -19,8 +19,9 @@ import threading
 from uavpatrol.geometry.conventions import body_to_world_velocity
 from uavpatrol.link import djiproto as dj
 from uavpatrol.link.vehicle import Vehicle
-from uavpatrol.link.framing import FramingError, UtfFrameDecoder, decode_utf_body, encode_json_utf
+from uavpatrol.link.framing import FramingError, decode_utf_body, encode_json_utf
 from uavpatrol.link.geo import GeoOrigin
+from uavpatrol.link.utf_stream import receive_utf_frames
 
 DJI_TAKEOFF_ALTITUDE_M = 1.2
 HOME_WAYPOINT_M = 10.0
@@ -76,23 +77,13 @@ class DjiAppEndpoint:
             self._serve(conn)
 
     def _serve(self, conn: socket.socket) -> None:
-        conn.settimeout(0.2)
-        decoder = UtfFrameDecoder()
-        with conn:
-            while not self._closing.is_set():
-                try:
-                    data = conn.recv(65536)
-                except socket.timeout:
-                    continue
-                except OSError:
-                    return
-                if not data:
-                    return
-                for body in decoder.feed(data):
-                    try:
-                        self._mission(dj.decode_station_message(decode_utf_body(body)))
-                    except FramingError:
-                        self.refused += 1
+        receive_utf_frames(conn, self._closing, self._station_frame)
+
+    def _station_frame(self, body: bytes) -> None:
+        try:
+            self._mission(dj.decode_station_message(decode_utf_body(body)))
+        except FramingError:
+            self.refused += 1
 
     def _mission(self, message: dj.StationMessage) -> None:
         self.missions.append(message.mission)
