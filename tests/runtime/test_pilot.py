@@ -72,3 +72,19 @@ def test_a_stopped_pilot_chooses_nothing_and_keeps_its_instruction():
     stopped = [r.command for i, r, _ in results if i >= 4]
     assert [(c.source, c.chosen_direction, c.instruction_id) for c in stopped] == [("stop", None, None)] * 2
     assert results[-1][2] == "turn +90 deg at junction 1"   # still the operator's instruction
+
+
+def test_after_a_hold_outside_the_controller_the_speed_ramps_up_from_rest():
+    pilot = Pilot(ControllerConfig(), WatchdogConfig(), 0.1)
+    flying = fly(pilot, range(60))
+    cruise = flying[-1][1].command.forward_mps
+    assert cruise > 3.0
+    # two ticks without telemetry (the link is silent): the drone is held ...
+    for i in (60, 61):
+        prediction = PredictionInfo(time_s=0.1 * i, frame_index=i, **TWO_ROADS)
+        assert pilot.tick(0.1 * i, None, 0.1 * i, i, prediction).command.source == "hold"
+    # ... so the first command after it is one acceleration step from rest (3 m/s^2 x 0.1 s),
+    # not the cruise speed asked for before the hold
+    (_, after, _), = fly(pilot, range(62, 63))
+    assert after.command.source == "policy"
+    assert after.command.forward_mps == pytest.approx(0.3)

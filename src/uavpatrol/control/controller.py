@@ -144,6 +144,12 @@ class PatrolController:
         self._instruction_events += [("cancelled", i) for i in cancelled]
         self._notes += [f"instruction {i} cancelled" for i in cancelled]
 
+    def held(self) -> None:
+        """The drone was held by something other than this controller (a watchdog hold,
+        missing telemetry, the operator's stop): the next command ramps up from rest
+        within the acceleration limits, not from the last command this controller gave."""
+        self.previous = HOLD
+
     def handle(self, user_input: PatrolEvent | Instruction | Button | str, reason: str = "") -> Transition:
         """Apply an operator or safety input: an event, an instruction, or a button."""
         if isinstance(user_input, Button):
@@ -236,8 +242,8 @@ class PatrolController:
         network shows a branch on the instructed side, or once the (noisy) position is
         within ``map_turn_lead_m`` of the point along the heading even if it shows none
         (the user says the branch is there). It lasts until the heading is within
-        ``turn_commit_done_rad`` of the instruction's, or ``turn_commit_s`` after the
-        last frame that renewed it.
+        ``turn_commit_done_rad`` of the instruction's, ``turn_commit_s`` after the last
+        frame that renewed it, or once the instruction is missed, cancelled or replaced.
         """
         cfg = self.config
         now_s, desired = telemetry.time_s, guidance.desired_direction
@@ -253,7 +259,8 @@ class PatrolController:
         if commit is None:
             return chosen
         remaining = float(wrap_angle_rad(commit[2] - telemetry.yaw_rad)) / DIRECTION_FULL_SCALE_RAD
-        if now_s > commit[1] or abs(remaining) * DIRECTION_FULL_SCALE_RAD <= cfg.turn_commit_done_rad:
+        abandoned = self.instructions.status(commit[0]) not in ("active", "done")  # missed, cancelled, replaced
+        if abandoned or now_s > commit[1] or abs(remaining) * DIRECTION_FULL_SCALE_RAD <= cfg.turn_commit_done_rad:
             self._commit = None
             return chosen
         if chosen is not None and on_instructed_side(chosen.direction, remaining, cfg.instruction_min_turn):

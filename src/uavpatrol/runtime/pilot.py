@@ -122,12 +122,13 @@ class Pilot:
             self.controller.handle(PatrolEvent.START, "runtime")
 
         step = None
-        if self.stopped:
-            command, source = HOLD, "stop"
-        elif verdict.action in ("return", "land"):
-            command, source = HOLD, verdict.action
-        elif verdict.action == "hold" or telemetry is None:
-            command, source = HOLD, "hold"
+        held = ("stop" if self.stopped else verdict.action if verdict.action in ("return", "land")
+                else "hold" if verdict.action == "hold" or telemetry is None else None)
+        if held is not None:
+            command, source = HOLD, held
+            # held (or flown home) without the controller: its next command ramps up from
+            # rest, not from what it asked for before the hold
+            self.controller.held()
         else:
             control_telemetry = ControlTelemetry(now_s, (telemetry.x_m, telemetry.y_m), telemetry.yaw_rad,
                                                  telemetry.battery_percent / 100.0)
