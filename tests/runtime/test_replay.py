@@ -96,3 +96,40 @@ def test_a_version_1_log_reads_and_replays_to_the_same_commands(tmp_path):
     assert all(m.chosen_direction is None for m in logged if m.kind == "command")
     result = replay_log(path)
     assert result.commands == 80 and result.identical
+
+
+def test_replay_command_line_says_identical_and_lists_what_a_changed_controller_would_do(tmp_path, capsys):
+    from uavpatrol.cli.main import main
+
+    path = tmp_path / "flight.jsonl"
+    writer = FlightLogWriter(path, header())
+    for m in synthetic_flight(Pilot(ControllerConfig(), WatchdogConfig(), 0.1)):
+        writer.write(m)
+    writer.close()
+    assert main(["replay", str(path)]) == 0
+    assert capsys.readouterr().out == "80 commands replayed: identical to the log\n"
+
+    slower = tmp_path / "slower.json"
+    slower.write_text('{"cruise_speed_mps": 5.0}')
+    assert main(["replay", str(path), "--controller", str(slower), "--show", "2"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    expected = len(replay_messages(header(), read_flight_log(path)[1], ControllerConfig(cruise_speed_mps=5.0)).diffs)
+    assert out[0] == f"80 commands replayed: {expected} differ (changed controller)"
+    assert len(out) == 5 and out[-1] == f"... and {expected - 2} more"
+
+    # a log the pilot does not give back (here: one command edited) exits 1 and lists it
+    lines = path.read_text().splitlines()
+    k = next(i for i, line in enumerate(lines) if '"kind":"command"' in line and '"source":"policy"' in line)
+    edited = json.loads(lines[k])
+    edited["forward_mps"] = 9.5
+    lines[k] = json.dumps(edited, separators=(",", ":"))
+    path.write_text("\n".join(lines) + "\n")
+    assert main(["replay", str(path)]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "80 commands replayed: 1 differ (the pilot no longer gives what was flown)"
+    assert "  9.50 " in out[2] and len(out) == 3
+
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"cruise_speed": 5.0}')
+    assert main(["replay", str(path), "--controller", str(bad)]) == 2
+    assert "unknown key(s) cruise_speed" in capsys.readouterr().err
