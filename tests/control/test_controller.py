@@ -108,7 +108,8 @@ def test_no_candidate_stops_forward_motion_but_keeps_centring():
 
 
 def test_slows_in_a_zone_until_the_instructed_branch_is_seen():
-    config = ControllerConfig(speed_smoothing=0.0, cruise_speed_mps=4.0, max_forward_accel_mps2=50.0)
+    config = ControllerConfig(speed_smoothing=0.0, cruise_speed_mps=4.0, max_forward_accel_mps2=50.0,
+                              branch_hidden_speed_fraction=0.5, turn_at_point=False)
     full = 4.0 * (0.2 + 0.8 * 0.9626809)
     plain = patrolling(config)
     assert step_with(plain, LONE).command.forward_mps == pytest.approx(full, abs=1e-5)
@@ -224,6 +225,8 @@ def test_config_validation_names_the_field():
     assert ControllerConfig.from_dict(ControllerConfig().to_dict()) == ControllerConfig()
 
 
+AS_SEEN = ControllerConfig(turn_at_point=False)
+"""Take an instructed branch as soon as the network shows it, not only at the point."""
 FAINT_LEFT = Mixture(np.array([0.92, 0.06, 0.02]), np.array([0.0, 0.45, -0.5]))
 """Straight on, plus the faint left branch a trained mixture gives a junction (6 % weight)."""
 
@@ -235,17 +238,17 @@ def test_near_an_instructed_turn_a_faint_branch_on_its_side_is_taken():
     assert instructed_side_candidates(FAINT_LEFT, -1.0, candidates(FAINT_LEFT, 0.3), ControllerConfig()) == []
     assert instructed_side_candidates(FAINT_LEFT, 0.1, [], ControllerConfig()) == []  # not a turn
 
-    near = patrolling()
+    near = patrolling(AS_SEEN)
     near.handle(Instruction(yaw_rad=NORTH + math.pi / 2, point_m=(0.0, 20.0)))  # 20 m ahead: within 25 m
     assert step_with(near, FAINT_LEFT).chosen.direction == pytest.approx(0.4545, abs=1e-3)
-    far = patrolling()
+    far = patrolling(AS_SEEN)
     far.handle(Instruction(yaw_rad=NORTH + math.pi / 2, point_m=(0.0, 40.0)))  # in the zone, not yet near
     assert step_with(far, FAINT_LEFT).chosen.direction == pytest.approx(0.0, abs=1e-3)
-    assert step_with(patrolling(), FAINT_LEFT).chosen.direction == pytest.approx(0.0, abs=1e-3)
+    assert step_with(patrolling(AS_SEEN), FAINT_LEFT).chosen.direction == pytest.approx(0.0, abs=1e-3)
 
 
 def test_a_turn_into_the_branch_goes_on_when_the_branch_leaves_the_view():
-    controller = patrolling()
+    controller = patrolling(AS_SEEN)
     controller.handle(Instruction(yaw_rad=NORTH + math.pi / 2, point_m=(0.0, 20.0)))
     assert step_with(controller, FAINT_LEFT, t=0.0).chosen.direction == pytest.approx(0.4545, abs=1e-3)
     # next frames show only the road ahead: keep turning left (at most 45 deg), for 3 s
@@ -258,7 +261,7 @@ def test_a_turn_into_the_branch_goes_on_when_the_branch_leaves_the_view():
         (math.pi / 2 - 1.3) / (math.pi / 2))  # 15.5 deg to go
     # heading within 5 deg of the instruction: back to the network's straightest
     assert step_with(controller, ahead, yaw=NORTH + 1.5, t=2.8).chosen.direction == pytest.approx(0.0, abs=1e-3)
-    late = patrolling()
+    late = patrolling(AS_SEEN)
     late.handle(Instruction(yaw_rad=NORTH + math.pi / 2, point_m=(0.0, 20.0)))
     step_with(late, FAINT_LEFT, t=0.0)
     assert step_with(late, ahead, yaw=NORTH + 0.3, t=3.5).chosen.direction == pytest.approx(0.0, abs=1e-3)
@@ -283,3 +286,22 @@ def test_at_the_instruction_point_the_turn_is_taken_even_without_a_visible_branc
     straight = patrolling()
     straight.handle(Instruction(yaw_rad=NORTH + 0.1, point_m=(0.0, 2.0)))
     assert step_with(straight, ahead, position=(0.0, 3.0)).chosen.direction == pytest.approx(0.0, abs=1e-3)
+
+
+def test_a_map_instructions_branch_waits_for_its_point_and_is_then_turned_into_briskly():
+    config = ControllerConfig(speed_smoothing=0.0, max_yaw_accel_rps2=50.0)
+    controller = patrolling(config)
+    controller.handle(Instruction(yaw_rad=NORTH + math.pi / 2, point_m=(0.0, 20.0)))
+    # seen 20 m (then 6 m) before the point: the road straight on is kept
+    assert step_with(controller, SIDE_T, position=(0.0, 0.0), t=0.0).chosen.direction == pytest.approx(0.0, abs=1e-3)
+    assert step_with(controller, SIDE_T, position=(0.0, 14.0), t=1.0).chosen.direction == pytest.approx(0.0, abs=1e-3)
+    # 4 m before it: the left branch, at the turn gain 2.0 /s: 2.0 x 0.899 x 90 deg = 2.83 rad/s,
+    # clipped to the 90 deg/s limit
+    out = step_with(controller, SIDE_T, position=(0.0, 16.0), t=1.5)
+    assert out.chosen.direction == pytest.approx(0.899, abs=1e-3)
+    assert out.command.yaw_rate_rps == pytest.approx(math.pi / 2)
+    # without the instruction's turn under way the cautious gain: 0.6 x 0.1 x 90 deg
+    plain = patrolling(config)
+    slight = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.1, -0.5, 0.5]))
+    assert step_with(plain, slight).command.yaw_rate_rps == pytest.approx(
+        0.6 * step_with(patrolling(config), slight).chosen.direction * math.pi / 2)

@@ -34,7 +34,8 @@ def progress(results):
 
 def test_a_map_instruction_is_queued_steers_in_its_zone_and_is_missed_beyond_it():
     left = Instruction(turn_rad=math.pi / 2, point_m=(20.0, 0.0), radius_m=10.0, label="#1 left")
-    results = fly(Pilot(ControllerConfig(), WatchdogConfig(), 0.1, instructions=[left]), range(120))
+    # the branch taken as soon as it is seen (turn_at_point off), so it steers the whole zone
+    results = fly(Pilot(ControllerConfig(turn_at_point=False), WatchdogConfig(), 0.1, instructions=[left]), range(120))
     # zone entered at x = 10 m (tick 25); left 10 m radius + 15 m exit margin past the point (tick 113)
     assert progress(results) == [(0, 1, "queued", "#1 left"), (25, 1, "active", "#1 left"),
                                  (113, 1, "missed", "#1 left")]

@@ -44,8 +44,11 @@ class ControllerConfig:
     """Fraction of cruise speed for a candidate barely above the threshold (slow when unsure)."""
     speed_smoothing: float = 0.9
     """Weight of the previous speed in the low-pass: new = s * old + (1 - s) * target."""
-    branch_hidden_speed_fraction: float = 0.5
-    """Speed factor inside a map instruction's zone while its branch is not yet a candidate."""
+    branch_hidden_speed_fraction: float = 1.0
+    """Speed factor inside a map instruction's zone while its branch is not yet a candidate.
+    1 (no slowdown) since turns wait for the instruction's point: at 0.5 the drone spent a
+    third of every patrol creeping through the zones (tuning worlds 900-939: direction
+    score 93.4 % at 0.5, 94.2 % at 1)."""
 
     # --- steering ---------------------------------------------------------------------------
     yaw_gain_per_s: float = 0.6
@@ -53,6 +56,10 @@ class ControllerConfig:
     1.0: on 12 tuning worlds (900-911) the learned policy's direction score rose from 90.3 %
     to 91.9 % and its completed routes from 4 to 5 (translation 94.2 % -> 93.6 %): the
     network's frame-to-frame direction noise is turned into less heading wander."""
+    turn_yaw_gain_per_s: float = 2.0
+    """Yaw rate [rad/s] per radian of chosen direction while an instructed turn is under way
+    (see ``turn_commit_s``): the turn's heading is known, so it is flown briskly (a 90 deg
+    turn in ~1.5 s at the 90 deg/s limit) rather than with the cautious ``yaw_gain_per_s``."""
     lateral_gain_mps: float = 12.0
     """Lateral speed [m/s] for a predicted translation of 1 (road at the image edge).
 
@@ -107,6 +114,12 @@ class ControllerConfig:
     """Near a map instruction that asks for a turn, commit to it once its point is this
     close [m] ahead along the heading (or passed), even while the network shows no branch
     on that side: the user's map says the branch is there."""
+    turn_at_point: bool = True
+    """Take a map instruction's branch only once its point is within ``map_turn_lead_m``
+    ahead (before that, the straightest candidate), rather than as soon as the network shows
+    it: it does so up to ~20 m before the junction, and turning then cut the corner across
+    the fields (tuning worlds 900-939, with the two constants below: direction score 91.4 %
+    -> 94.2 %, routes completed 28 -> 29 of 40, instructions 96 -> 100 of 120)."""
     turn_commit_direction: float = 0.5
     """Largest normalised direction (0.5 = 45 deg) steered while committed to a turn."""
     junction_min_frames: int = 3
@@ -142,6 +155,7 @@ class ControllerConfig:
         check("speed_smoothing", 0 <= self.speed_smoothing < 1, "in [0, 1)")
         check("branch_hidden_speed_fraction", 0 < self.branch_hidden_speed_fraction <= 1, "in (0, 1]")
         check("yaw_gain_per_s", self.yaw_gain_per_s > 0, "positive")
+        check("turn_yaw_gain_per_s", self.turn_yaw_gain_per_s > 0, "positive")
         check("lateral_gain_mps", self.lateral_gain_mps > 0, "positive")
         check("max_forward_mps", 0 < self.max_forward_mps <= PAPER_MAX_FORWARD_MPS, "in (0, 10] m/s")
         check("max_yaw_rate_rps", 0 < self.max_yaw_rate_rps <= PAPER_MAX_YAW_RATE_RPS, "in (0, pi/2] rad/s")

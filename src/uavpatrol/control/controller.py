@@ -92,18 +92,20 @@ def confidence(candidate: Candidate, threshold: float) -> float:
 
 
 def patrol_target(chosen: Candidate | None, translation: float, speed_factor: float,
-                  config: ControllerConfig) -> Command:
+                  config: ControllerConfig, turning: bool = False) -> Command:
     """The command the network asks for, before smoothing and limits.
 
     ``translation`` None (a model without a translation output, e.g. DroNet) gives no
-    lateral motion.
+    lateral motion. ``turning``: an instructed turn is under way, steered with
+    ``turn_yaw_gain_per_s`` instead of ``yaw_gain_per_s``.
     """
     right = 0.0 if translation is None else config.lateral_gain_mps * float(translation)
     if chosen is None:
         return Command(0.0, right, 0.0)
     sure = confidence(chosen, config.candidate_threshold)
     speed = config.cruise_speed_mps * (config.min_speed_fraction + (1 - config.min_speed_fraction) * sure)
-    yaw = config.yaw_gain_per_s * chosen.direction * DIRECTION_FULL_SCALE_RAD
+    gain = config.turn_yaw_gain_per_s if turning else config.yaw_gain_per_s
+    yaw = gain * chosen.direction * DIRECTION_FULL_SCALE_RAD
     return Command(speed * speed_factor, right, yaw)
 
 
@@ -217,14 +219,18 @@ class PatrolController:
                      and guidance.distance_m <= cfg.instruction_turn_radius_m)
         if near_turn:
             cands = cands + tuple(instructed_side_candidates(mixture, desired, cands, cfg))
-        chosen = choose_candidate(cands, desired)
+        # A map instruction's turn waits for its point: the network shows a side branch as
+        # soon as it enters the view (up to ~20 m ahead), and taking it then cuts the corner.
+        early = (near_turn and cfg.turn_at_point and guidance.ahead_m is not None
+                 and guidance.ahead_m > cfg.map_turn_lead_m and self._commit is None)
+        chosen = choose_candidate(cands, None if early else desired)
         chosen = self._committed_turn(telemetry, guidance, chosen, near_turn)
         factor = 1.0
         if guidance.in_map_zone and guidance.desired_direction is not None:
             match = cfg.instruction_match_rad / DIRECTION_FULL_SCALE_RAD
             if not any(abs(c.direction - guidance.desired_direction) <= match for c in cands):
                 factor = cfg.branch_hidden_speed_fraction
-        target = patrol_target(chosen, prediction.translation, factor, cfg)
+        target = patrol_target(chosen, prediction.translation, factor, cfg, turning=self._commit is not None)
         smoothed = Command(cfg.speed_smoothing * self.previous.forward_mps
                            + (1 - cfg.speed_smoothing) * target.forward_mps,
                            target.right_mps, target.yaw_rate_rps)
