@@ -60,6 +60,9 @@ class ControllerConfig:
     """Yaw rate [rad/s] per radian of chosen direction while an instructed turn is under way
     (see ``turn_commit_s``): the turn's heading is known, so it is flown briskly (a 90 deg
     turn in ~1.5 s at the 90 deg/s limit) rather than with the cautious ``yaw_gain_per_s``."""
+    turn_speed_mps: float = 4.0
+    """Forward speed limit [m/s] while an instructed turn is under way: at 8 m/s the drone
+    swung several metres past a narrow road's edge before the new road held it."""
     lateral_gain_mps: float = 12.0
     """Lateral speed [m/s] for a predicted translation of 1 (road at the image edge).
 
@@ -110,10 +113,13 @@ class ControllerConfig:
     5 deg rather than the 20 deg that consumes an instruction: handed back to the network 20
     deg off the new road, the drone often read the junction behind it as the road and
     left the route (tuning worlds 900-919: routes completed 11 -> 15 of 20)."""
-    map_turn_lead_m: float = 5.0
+    map_turn_lead_m: float = 10.0
     """Near a map instruction that asks for a turn, commit to it once its point is this
     close [m] ahead along the heading (or passed), even while the network shows no branch
-    on that side: the user's map says the branch is there."""
+    on that side: the user's map says the branch is there. 10 m leaves room for the GPS
+    error (~2 m bias) and the turn itself; on tuning worlds 900-939 2, 5, 8 and 10 m were
+    equal within the spread (29-30 of 40 completed), and the oracle at an X-junction left
+    a 8 m road for 2.3 s at 5 m, never at 10 m."""
     turn_at_point: bool = True
     """Take a map instruction's branch only once its point is within ``map_turn_lead_m``
     ahead (before that, the straightest candidate), rather than as soon as the network shows
@@ -156,6 +162,7 @@ class ControllerConfig:
         check("branch_hidden_speed_fraction", 0 < self.branch_hidden_speed_fraction <= 1, "in (0, 1]")
         check("yaw_gain_per_s", self.yaw_gain_per_s > 0, "positive")
         check("turn_yaw_gain_per_s", self.turn_yaw_gain_per_s > 0, "positive")
+        check("turn_speed_mps", 0 < self.turn_speed_mps <= self.max_forward_mps, "in (0, max_forward_mps]")
         check("lateral_gain_mps", self.lateral_gain_mps > 0, "positive")
         check("max_forward_mps", 0 < self.max_forward_mps <= PAPER_MAX_FORWARD_MPS, "in (0, 10] m/s")
         check("max_yaw_rate_rps", 0 < self.max_yaw_rate_rps <= PAPER_MAX_YAW_RATE_RPS, "in (0, pi/2] rad/s")

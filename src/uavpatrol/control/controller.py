@@ -97,7 +97,7 @@ def patrol_target(chosen: Candidate | None, translation: float, speed_factor: fl
 
     ``translation`` None (a model without a translation output, e.g. DroNet) gives no
     lateral motion. ``turning``: an instructed turn is under way, steered with
-    ``turn_yaw_gain_per_s`` instead of ``yaw_gain_per_s``.
+    ``turn_yaw_gain_per_s`` instead of ``yaw_gain_per_s`` and at most ``turn_speed_mps``.
     """
     right = 0.0 if translation is None else config.lateral_gain_mps * float(translation)
     if chosen is None:
@@ -106,7 +106,8 @@ def patrol_target(chosen: Candidate | None, translation: float, speed_factor: fl
     speed = config.cruise_speed_mps * (config.min_speed_fraction + (1 - config.min_speed_fraction) * sure)
     gain = config.turn_yaw_gain_per_s if turning else config.yaw_gain_per_s
     yaw = gain * chosen.direction * DIRECTION_FULL_SCALE_RAD
-    return Command(speed * speed_factor, right, yaw)
+    speed *= speed_factor
+    return Command(min(speed, config.turn_speed_mps) if turning else speed, right, yaw)
 
 
 class PatrolController:
