@@ -300,7 +300,9 @@ def test_a_map_instructions_branch_waits_for_its_point_and_is_then_turned_into_b
     out = step_with(controller, SIDE_T, position=(0.0, 11.0), t=1.5)
     assert out.chosen.direction == pytest.approx(0.899, abs=1e-3)
     assert out.command.yaw_rate_rps == pytest.approx(math.pi / 2)
-    assert out.command.forward_mps == pytest.approx(4.0)
+    # a certain branch would be flown at 8 x (0.2 + 0.8 x 0.96) = 7.7 m/s: capped at the turn speed
+    only_left = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.6, -0.5, 0.5]))
+    assert step_with(controller, only_left, position=(0.0, 12.0), t=1.6).command.forward_mps == pytest.approx(4.0)
     # without the instruction's turn under way the cautious gain: 0.6 x 0.1 x 90 deg
     plain = patrolling(config)
     slight = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.1, -0.5, 0.5]))
