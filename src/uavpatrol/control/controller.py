@@ -6,12 +6,16 @@ Per control period (10 Hz) while patrolling:
    threshold (0.3), each run's midpoint a candidate direction
    (:func:`uavpatrol.models.mixture.candidates`);
 2. choice: the candidate closest to the active instruction's desired direction (relative to
-   the current heading, see :mod:`uavpatrol.control.instructions`), else the straightest;
-3. commands: yaw rate = ``yaw_gain_per_s`` x the chosen direction's angle; forward speed
-   from the chosen run's mean density (slow when unsure), halved inside a map instruction's
-   zone while its branch is not yet a candidate, low-passed 0.9 old + 0.1 new; lateral speed
-   = ``lateral_gain_mps`` x the predicted translation; then bounded accelerations and the
-   speed limits (:mod:`uavpatrol.control.safety`).
+   the current heading, see :mod:`uavpatrol.control.instructions`), else the straightest. A
+   map instruction's turn waits for its point (``map_turn_lead_m`` ahead), then is
+   committed to, into the branch shown or, if none is, towards the instruction's heading,
+   until within ``turn_commit_done_rad`` of it;
+3. commands: yaw rate = ``yaw_gain_per_s`` (``turn_yaw_gain_per_s`` during a committed
+   turn) x the chosen direction's angle; forward speed from the chosen run's mean density
+   (slow when unsure; at most ``turn_speed_mps`` in a turn; times
+   ``branch_hidden_speed_fraction`` in a zone whose branch is not yet seen), low-passed 0.9
+   old + 0.1 new; lateral speed = ``lateral_gain_mps`` x the predicted translation; then
+   bounded accelerations and the speed limits (:mod:`uavpatrol.control.safety`).
 
 No candidate at all means the network sees no road: forward speed and yaw rate go to
 zero (lateral centring stays). A missing or stale (> 300 ms) prediction gives a hold.
