@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from uavpatrol.runtime.flightlog import LOG_PREVIEW_PERIOD_S, read_flight_log
-from uavpatrol.runtime.messages import Command, FrameInfo, InstructionProgress, Status
+from uavpatrol.runtime.messages import Command, FrameInfo, InstructionProgress, Operator, Status
 
 WORLD = "0"
 TOKEN = "fly-token-0123456789"
@@ -159,5 +159,8 @@ def test_fly_started_in_the_background_ends_cleanly_on_sigterm(simulator, tmp_pa
     assert fly.returncode == 0, out
     assert f"interrupted: the drone was told to hold; log {tmp_path / 'flight.jsonl'}" in out, out
     assert time.monotonic() - started < 20      # ended on the signal, not on --duration 60 s
-    # the log was closed whole: every line reads back
-    assert len(read_flight_log(tmp_path / "flight.jsonl")[1]) >= 20
+    # the log was closed whole (every line reads back) and ends with the operator's stop
+    messages = read_flight_log(tmp_path / "flight.jsonl")[1]
+    assert len(messages) >= 20
+    assert isinstance(messages[-1], Operator) and messages[-1].action == "stop"
+    assert messages[-1].time_s >= max(m.time_s for m in messages[:-1])

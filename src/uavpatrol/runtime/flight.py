@@ -26,6 +26,7 @@ from uavpatrol.link.geo import GeoOrigin
 from uavpatrol.runtime.bus import MessageBus
 from uavpatrol.runtime.flightlog import FlightLogWriter
 from uavpatrol.runtime.loop import LoopConfig, RuntimeLoop, operator_stop
+from uavpatrol.runtime.messages import Operator
 from uavpatrol.runtime.pilot import Pilot
 from uavpatrol.runtime.watchdog import WatchdogConfig
 
@@ -211,6 +212,8 @@ def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None
             operator_stop(bus)
             time.sleep(0.2)
             loop.stop()
+            # the loop that would have logged the stop is gone: log it here
+            bus.publish(Operator(action="stop", time_s=loop.now_s()))
             stats = {"ticks": -1, "interrupted": True}
         stats["log"] = plan.log_path
         stats["state"] = pilot.state
