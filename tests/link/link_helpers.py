@@ -1,5 +1,6 @@
 """Shared pieces of the link tests: one world, a simulator server in a thread, a flight
 helper flying the oracle over any link, and the invariants every flight must keep."""
+import bisect
 import contextlib
 import math
 import socket
@@ -86,7 +87,8 @@ class Flight:
 
 def check_flight(flight: Flight) -> None:
     """Every command within the limits; no policy command on a frame older than 300 ms;
-    the log replays to the same commands."""
+    at most two commands per control period (also while the link is down); the log replays
+    to the same commands."""
     limits = flight.controller
     frames = {m.index: m for m in flight.messages if isinstance(m, FrameInfo)}
     commands = [m for m in flight.messages if isinstance(m, Command)]
@@ -98,5 +100,9 @@ def check_flight(flight: Flight) -> None:
         assert abs(c.yaw_rate_rps) <= limits.max_yaw_rate_rps
         if c.source == "policy":
             assert c.time_s - frames[c.frame_index].capture_time_s <= 0.3
+    times = sorted(c.time_s for c in commands)
+    busiest = max(bisect.bisect_right(times, t + 1.0) - i for i, t in enumerate(times))
+    # a tick at most every half period (a new frame), never a busy loop of holds
+    assert busiest <= 2 * limits.rate_hz + 1, f"{busiest} commands within one second"
     replay = replay_messages(flight.header, flight.messages)
     assert replay.commands == len(commands) and replay.identical, replay.diffs[:3]

@@ -107,7 +107,11 @@ class RuntimeLoop:
             deadline = last_tick + self.period_s
             frame_now = self.link.latest_frame()
             if frame_now is not None and self._frame is not None:
-                deadline = min(deadline, max(last_tick, frame_now.capture_time_s + self.stale_s + 1e-3))
+                # tick when the newest frame turns stale (the hold is due then), unless it
+                # already has: then the normal period, never a busy loop of holds
+                stale_at_s = frame_now.capture_time_s + self.stale_s + 1e-3
+                if stale_at_s > last_tick:
+                    deadline = min(deadline, stale_at_s)
             earliest = min(last_frame_tick + 0.5 * self.period_s, deadline)
             pause = earliest - time.monotonic()
             if pause > 0 and self._end.wait(pause):
