@@ -7,7 +7,7 @@ from networks import cross_network, ring_network
 from uavpatrol.geometry.camera import CameraIntrinsics, project_ground_points
 from uavpatrol.geometry.conventions import wrap_angle_rad
 from uavpatrol.sim.navigator import Leg, Navigator, NavigatorConfig
-from uavpatrol.sim.tracking_drone import TrackerConfig, TrackingDrone
+from uavpatrol.sim.tracking_drone import LOOSE_TRACKING, TrackerConfig, TrackingDrone
 from uavpatrol.sim.truth import road_at
 
 INTR = CameraIntrinsics.from_hfov(480, 270, 70.0)
@@ -60,6 +60,21 @@ def test_imperfect_tracker_keeps_the_navigator_in_view_from_many_angles():
     assert 0.65 < np.median(rows) < 0.78 and abs(np.median(cols) - 0.5) < 0.05
     assert 5.0 < np.median(angles) < 15.0  # observation angles: mostly small ...
     assert 20.0 < np.percentile(angles, 95) < 35.0  # ... up to about 30 deg (beyond: U-turns)
+
+
+def test_loose_tracking_lets_the_navigator_wander_across_the_frame():
+    spread = {}
+    for name, tracker in (("close", TrackerConfig()), ("loose", TrackerConfig(**LOOSE_TRACKING))):
+        cols, angles = [], []
+        for seed in (0, 10):
+            for pose, nav in fly(cross_network(arm_m=150.0), tracker, 200.0, seed=seed)[::3]:
+                cols.append(project_ground_points(INTR, pose, nav.position_m[None])[0][0] / 479)
+                angles.append(abs(math.degrees(float(wrap_angle_rad(pose.yaw_rad - nav.heading_rad)))))
+        spread[name] = (float(np.std(cols)), float(np.percentile(angles, 90)))
+    # the navigator's column: SD ~5 % of the width when tracked closely, ~3x that when loose
+    assert spread["close"][0] < 0.07 and spread["loose"][0] > 2.5 * spread["close"][0]
+    assert 0.05 < min(cols) and max(cols) < 0.95  # still in view
+    assert spread["loose"][1] > spread["close"][1] + 5.0  # and seen at larger angles to the walk
 
 
 def test_altitude_jitters_a_little_and_same_seed_flies_the_same():

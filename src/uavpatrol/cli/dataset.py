@@ -25,6 +25,9 @@ def register(subparsers) -> None:
     build.add_argument("--keep-video", action="store_true", help="keep the observation videos")
     build.add_argument("--junctions", action="store_true",
                        help="start each walk 10-30 m before a junction, so that every recording crosses one")
+    build.add_argument("--loose-tracking", action="store_true",
+                       help="film with a loose camera operator: the navigator wanders across the frame and the "
+                            "heading drifts up to 40 deg off the walk (the road off-centre, as after a drift)")
     build.add_argument("--workers", type=int, default=2, help="parallel worker processes (default 2)")
     build.add_argument("--held-out", action="store_true",
                        help="required for world seeds >= 1000 (evaluation data only, never for training)")
@@ -52,7 +55,8 @@ def run_build(args) -> int:
     altitudes = itertools.cycle(_floats(args.altitudes, "altitudes"))
     pitches = itertools.cycle(_floats(args.pitches, "pitches"))
     specs = [RecordingSpec(str(w), args.seed + i, args.frames, next(altitudes), next(pitches),
-                           not args.no_photometric, args.keep_video, args.junctions) for i, w in enumerate(worlds)]
+                           not args.no_photometric, args.keep_video, args.junctions, args.loose_tracking)
+             for i, w in enumerate(worlds)]
     folders = build_recordings(specs, args.out, args.workers, progress=not args.quiet)
     print(f"{len(folders)} labeled recordings under {args.out}:")
     for folder in folders:

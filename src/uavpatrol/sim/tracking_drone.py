@@ -64,6 +64,14 @@ class TrackerConfig:
             raise ValueError("drift and noise magnitudes must be >= 0")
 
 
+LOOSE_TRACKING = dict(target_drift_frac=(0.2, 0.03), yaw_drift_rad=math.radians(25.0),
+                      max_yaw_offset_rad=math.radians(40.0))
+"""A loose camera operator (:class:`TrackerConfig` overrides): the navigator wanders across
+the frame (target point SD 20 % of the width, against 5 %) and the heading drifts up to
+40 deg off the walk. Such footage shows the road off to one side and at an angle, as a
+patrolling drone sees it after drifting, which close tracking rarely does."""
+
+
 class OrnsteinUhlenbeck:
     """A mean-reverting random walk with stationary standard deviation ``sigma``, exactly discretised."""
 

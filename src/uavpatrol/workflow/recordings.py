@@ -44,6 +44,8 @@ class RecordingSpec:
     """Keep observation/video.mp4 after labeling (about 0.1 MB per frame at 1080p)."""
     junctions: bool = False
     """Start the walk 10-30 m before a junction (:data:`JUNCTION_LEAD_M`), so that it crosses one."""
+    loose_tracking: bool = False
+    """Film with :data:`uavpatrol.sim.tracking_drone.LOOSE_TRACKING` (the navigator off-centre)."""
 
     def __post_init__(self):
         if self.frames < 30:
@@ -54,7 +56,8 @@ class RecordingSpec:
     @property
     def name(self) -> str:
         world = Path(self.world).stem if not str(self.world).isdigit() else f"w{int(self.world):04d}"
-        return f"{world}-s{self.seed:03d}-a{self.altitude_m:g}-p{self.pitch_deg:g}" + ("-j" if self.junctions else "")
+        return (f"{world}-s{self.seed:03d}-a{self.altitude_m:g}-p{self.pitch_deg:g}" + ("-j" if self.junctions else "")
+                + ("-l" if self.loose_tracking else ""))
 
 
 def parse_seed_ranges(text: str) -> list[int]:
@@ -90,7 +93,7 @@ def record(spec: RecordingSpec, root) -> dict:
     from uavpatrol.labeling.truth import first_box, road_widths
     from uavpatrol.sim.observe import ObservationConfig, write_observation
     from uavpatrol.sim.photometric import PhotometricConfig
-    from uavpatrol.sim.tracking_drone import TrackerConfig
+    from uavpatrol.sim.tracking_drone import LOOSE_TRACKING, TrackerConfig
     from uavpatrol.sim.world import load_world
 
     folder = Path(root) / spec.name
@@ -101,7 +104,8 @@ def record(spec: RecordingSpec, root) -> dict:
         world = load_world(spec.world)
         config = ObservationConfig(
             frames=spec.frames, seed=spec.seed,
-            tracker=TrackerConfig(altitude_m=spec.altitude_m, pitch_from_nadir_rad=math.radians(spec.pitch_deg)),
+            tracker=TrackerConfig(altitude_m=spec.altitude_m, pitch_from_nadir_rad=math.radians(spec.pitch_deg),
+                                  **(LOOSE_TRACKING if spec.loose_tracking else {})),
             photometric=replace(PhotometricConfig(), enabled=spec.photometric),
             encoder_threads=1, junction_lead_m=JUNCTION_LEAD_M if spec.junctions else None,
         )
