@@ -19,7 +19,8 @@ def register(subparsers) -> None:
     p.add_argument("--link", default="sim", help="sim | sim:HOST:PORT | mavlink:URL | djiapp:HOST:PORT")
     p.add_argument("--model", required=True, help="RUN folder, .pt or .onnx model, or 'oracle' (simulator truth)")
     p.add_argument("--world", help="world seed or road file: needed by --model oracle, and the station's map")
-    p.add_argument("--instructions", help="JSON instructions (a list, or a route.json)")
+    p.add_argument("--instructions", help="JSON instructions (a list, or a route.json): map instructions, and "
+                   "phrases, buttons or instructions with a time_s [s of flight] to give them then")
     p.add_argument("--video", help="camera stream for mavlink/djiapp links (rtsp://, http://...mjpg, udp://, "
                                    "a camera index or a file)")
     p.add_argument("--dji-telemetry-port", type=int, default=6666,
@@ -121,8 +122,8 @@ def run(args) -> int:
 
         loop = live_preview(loop)
     log = args.log or f"runs/flights/fly-{datetime.datetime.now():%Y%m%d-%H%M%S}.jsonl"
-    plan = FlightPlan(altitude_m=args.altitude,
-                      instructions=tuple(load_instructions(args.instructions)) if args.instructions else (),
+    map_instructions, timed = load_instructions(args.instructions) if args.instructions else ((), ())
+    plan = FlightPlan(altitude_m=args.altitude, instructions=tuple(map_instructions), timed=tuple(timed),
                       controller=controller, watchdog=watchdog, loop=loop, log_path=log)
     link = open_link(args.link, args.video, args.dji_telemetry_port, origin)
     bus = MessageBus()

@@ -10,14 +10,7 @@ The patrol ends when the route is completed, the drone has landed, it is farther
 ``off_route_abort_m`` from the route for ``off_route_abort_s``, the env ends the episode,
 or ``max_time_s`` has passed.
 
-Instructions file (``--instructions FILE``): a JSON list (or ``{"instructions": [...]}``)
-whose entries are
-
-- a map instruction, given before take-off: ``{"point_m": [x, y], "yaw_deg": 180,
-  "radius_m": 50}`` or with ``"turn_deg"`` (+ = left) instead of ``"yaw_deg"``;
-- something given during the flight at ``time_s`` [s]: ``{"time_s": 30, "phrase": "turn
-  left at the next crossing"}``, ``{"time_s": 12, "button": "stop"}`` (left, straight,
-  right, stop, resume, return_home), or an instruction's keys with ``time_s``.
+Instructions file (``--instructions FILE``): :mod:`uavpatrol.control.instruction_file`.
 """
 
 from __future__ import annotations
@@ -33,66 +26,15 @@ import numpy as np
 from uavpatrol.control.command import Telemetry
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.controller import ControlStep, PatrolController
-from uavpatrol.control.instructions import Button, Instruction, button_command, instruction_from_dict
+from uavpatrol.control.instruction_file import TimedInput
+from uavpatrol.control.instructions import Instruction
 from uavpatrol.control.oracle import OraclePolicy
-from uavpatrol.control.phrases import parse_phrase
 from uavpatrol.control.state_machine import PatrolEvent, PatrolState
-from uavpatrol.errors import UserError
 from uavpatrol.geometry.camera import CameraPose
 from uavpatrol.models.decode import Prediction
 from uavpatrol.patrol.route import Route, RouteProgress
 from uavpatrol.patrol.scores import frame_scores
 from uavpatrol.sim.env import PatrolEnv, StartPose
-
-
-@dataclass(frozen=True)
-class TimedInput:
-    """An instruction or event given during the flight, at ``time_s`` [s]."""
-
-    time_s: float
-    value: Instruction | PatrolEvent
-    text: str
-
-
-def parse_instruction_entries(entries) -> tuple[list[Instruction], list[TimedInput]]:
-    """(map instructions given before take-off, inputs given during the flight, by time).
-
-    ValueError naming the entry for anything not in the format of the module docstring.
-    """
-    if isinstance(entries, dict):
-        entries = entries.get("instructions")
-    if not isinstance(entries, list):
-        raise ValueError('instructions must be a JSON list, or {"instructions": [...]}')
-    before, during = [], []
-    for k, entry in enumerate(entries):
-        try:
-            if not isinstance(entry, dict):
-                raise ValueError("an entry must be a JSON object")
-            entry = dict(entry)
-            if "time_s" not in entry:
-                instruction = instruction_from_dict(entry)
-                if not instruction.on_map:
-                    raise ValueError("an instruction without a map point needs a time_s (when it is given)")
-                before.append(instruction)
-                continue
-            at = float(entry.pop("time_s"))
-            if not at >= 0:
-                raise ValueError(f"time_s must be >= 0, got {at}")
-            if "phrase" in entry:
-                text = str(entry.pop("phrase"))
-                value = parse_phrase(text)
-            elif "button" in entry:
-                text = str(entry.pop("button"))
-                value = button_command(Button(text))
-            else:
-                value, text = instruction_from_dict(entry), "instruction"
-                entry = {}
-            if entry:
-                raise ValueError(f"unexpected key(s) {', '.join(sorted(entry))} beside the phrase/button")
-            during.append(TimedInput(at, value, text))
-        except (ValueError, UserError) as exc:  # a phrase that is not understood is a UserError
-            raise ValueError(f"instruction entry {k}: {exc}") from exc
-    return before, sorted(during, key=lambda t: t.time_s)
 
 
 class PatrolPolicy(Protocol):

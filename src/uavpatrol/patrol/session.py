@@ -18,7 +18,8 @@ from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_output_dir
 from uavpatrol.patrol.report import OverlayVideo, draw_route, write_outputs
 from uavpatrol.patrol.route import Route, generate_route
-from uavpatrol.patrol.runner import ModelPolicy, PatrolConfig, PatrolResult, TruthPolicy, parse_instruction_entries, run_patrol
+from uavpatrol.control.instruction_file import parse_instruction_entries
+from uavpatrol.patrol.runner import ModelPolicy, PatrolConfig, PatrolResult, TruthPolicy, run_patrol
 from uavpatrol.sim.env import EnvConfig, PatrolEnv
 from uavpatrol.sim.map_render import render_map
 

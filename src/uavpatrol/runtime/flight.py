@@ -4,8 +4,9 @@
   ``sim`` (127.0.0.1:5760), ``sim:HOST:PORT``, ``mavlink:URL`` (``udp://127.0.0.1:14540``,
   ``udpout://``, ``tcp://``, ``/dev/ttyACM0:57600``), ``djiapp:HOST[:PORT]`` (6665).
 - :func:`load_policy`: ``oracle`` (needs the world) or a RUN folder / ``.pt`` / ``.onnx``.
-- :func:`load_instructions`: a JSON list of instructions, ``{"instructions": [...]}``, or a
-  route file (``uavpatrol-route/1``) whose instructions are taken.
+- :func:`load_instructions`: an instructions file (map instructions, and inputs given at
+  a time during the flight: phrases, buttons, instructions) or a route file
+  (``uavpatrol-route/1``) whose instructions are taken.
 - :func:`fly` ties them together with the pilot, the flight log and the message bus.
 """
 
@@ -19,7 +20,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from uavpatrol.control.config import ControllerConfig
-from uavpatrol.control.instructions import Instruction, instruction_from_dict
+from uavpatrol.control.instruction_file import TimedInput, parse_instruction_entries
+from uavpatrol.control.instructions import Instruction
+from uavpatrol.control.state_machine import PatrolEvent
 from uavpatrol.errors import UserError
 from uavpatrol.link.base import DroneLink, LinkError
 from uavpatrol.link.geo import GeoOrigin
@@ -81,25 +84,42 @@ def load_policy(model: str, world=None, intra_op_threads: int | None = None):
     return ModelPolicy(Predictor.load(model, intra_op_threads=intra_op_threads))
 
 
-def load_instructions(path) -> list[Instruction]:
-    """Instructions from a JSON file; UserError naming the file and entry when one is invalid."""
+def load_instructions(path) -> tuple[list[Instruction], list[TimedInput]]:
+    """(map instructions, inputs given during the flight by time) from an instructions file
+    (:mod:`uavpatrol.control.instruction_file`) or a route file; an entry with neither a
+    point nor a time (a turn at the next junction) is given at 0 s. UserError naming the
+    file and the entry when one is invalid."""
     path = Path(path)
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise UserError(f"cannot read instructions {path}: {exc}") from exc
     entries = data.get("instructions") if isinstance(data, dict) else data
-    if not isinstance(entries, list):
-        raise UserError(f"{path}: expected a JSON list of instructions or an object with an 'instructions' list")
-    out = []
-    for i, entry in enumerate(entries):
-        try:
-            if not isinstance(entry, dict):
-                raise ValueError("an instruction is a JSON object")
-            out.append(instruction_from_dict(entry))
-        except (ValueError, TypeError) as exc:
-            raise UserError(f"{path}: instruction {i}: {exc}") from exc
-    return out
+    if isinstance(entries, list):  # an instruction without a point or a time acts from take-off on
+        entries = [{**e, "time_s": 0.0} if isinstance(e, dict) and "point_m" not in e and "time_s" not in e else e
+                   for e in entries]
+    try:
+        map_instructions, timed = parse_instruction_entries(entries)
+        for entry in timed:
+            timed_operator(entry)
+    except ValueError as exc:
+        raise UserError(f"{path}: {exc}") from exc
+    return map_instructions, timed
+
+
+_OPERATOR_OF_EVENT = {PatrolEvent.STOP: "stop", PatrolEvent.RESUME: "resume", PatrolEvent.RETURN_HOME: "return"}
+
+
+def timed_operator(entry: TimedInput) -> Operator:
+    """The operator message a timed entry sends at its ``time_s`` [s of flight clock]: an
+    instruction, or stop / resume / return; ValueError for an input a flight cannot take."""
+    if isinstance(entry.value, Instruction):
+        return Operator(action="instruction", instruction=json.dumps(entry.value.to_dict()), time_s=entry.time_s)
+    action = _OPERATOR_OF_EVENT.get(entry.value)
+    if action is None:
+        raise ValueError(f"{entry.text!r} at {entry.time_s:g} s: a flight takes stop, resume, return home, "
+                         "turns and map instructions (it starts the patrol itself on take-off)")
+    return Operator(action=action, time_s=entry.time_s)
 
 
 def load_geofence(path, origin=None) -> tuple[tuple[float, float], ...]:
@@ -170,6 +190,8 @@ class FlightPlan:
 
     altitude_m: float = 60.0
     instructions: tuple[Instruction, ...] = ()
+    timed: tuple[TimedInput, ...] = ()
+    """Inputs given during the flight, each at its ``time_s`` on the flight clock."""
     controller: ControllerConfig = ControllerConfig()
     watchdog: WatchdogConfig = WatchdogConfig()
     loop: LoopConfig = LoopConfig()
@@ -205,7 +227,7 @@ def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None
                 link.name, plan.controller, plan.watchdog, link.expected_telemetry_period_s, home_m,
                 plan.instructions))
             bus.add_callback(writer.write)
-        loop = RuntimeLoop(link, policy, pilot, bus, plan.loop)
+        loop = RuntimeLoop(link, policy, pilot, bus, plan.loop, [timed_operator(t) for t in plan.timed])
         try:
             stats = loop.run()
         except KeyboardInterrupt:

@@ -20,8 +20,10 @@ progress when the stop came sends nothing (its command is logged with ``sent = f
 from __future__ import annotations
 
 import base64
+import collections
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import cv2
@@ -60,8 +62,11 @@ class RuntimeLoop:
     """Runs one flight over ``link``; every message goes to ``bus`` (subscribe before :meth:`run`)."""
 
     def __init__(self, link: DroneLink, policy: Policy, pilot: Pilot, bus: MessageBus,
-                 config: LoopConfig = LoopConfig()):
+                 config: LoopConfig = LoopConfig(), scheduled: Sequence[Operator] = ()):
+        """``scheduled``: operator inputs to apply once the flight clock reaches their
+        ``time_s`` (an instructions file's timed entries), as if the station had sent them."""
         self.link, self.policy, self.pilot, self.bus, self.config = link, policy, pilot, bus, config
+        self._scheduled = collections.deque(sorted(scheduled, key=lambda m: m.time_s))
         self.period_s = 1.0 / config.rate_hz
         self.stale_s = pilot.watchdog.config.stale_input_s
         self._t0 = time.monotonic()
@@ -149,6 +154,8 @@ class RuntimeLoop:
         mono = time.monotonic()
         now = self._rel(mono)
         operator = [replace(m, time_s=now) for m in self.bus.take_operator()]
+        while self._scheduled and self._scheduled[0].time_s <= now:
+            operator.append(replace(self._scheduled.popleft(), time_s=now))
         for message in operator:
             self.bus.publish(message)
         self._publish_faults(now, [(kind, "fault" if kind == "link_lost" else "warning", detail)
