@@ -78,6 +78,27 @@ def test_batch_labels_every_video_and_resumes(videos, tmp_path):
     assert json.loads((out / "batch.json").read_text())["skipped_finished"] == 1
 
 
+def test_batch_manifest_gives_road_widths_and_frames_caps_each_video(videos, tmp_path, capsys):
+    (tmp_path / "widths.csv").write_text("frame,road_width_frac\n" + "".join(f"{k},0.{k:02d}\n" for k in range(36)))
+    box_a = (videos / "a.box").read_text().split(",")
+    box_b = (videos / "b.box").read_text().split(",")
+    manifest = tmp_path / "manifest.csv"
+    manifest.write_text("video,box_x,box_y,box_w,box_h,road_widths\n"
+                        f"{videos / 'a.mp4'},{','.join(box_a)},widths.csv\n"
+                        f"{videos / 'b.mp4'},{','.join(box_b)},\n")
+    out = tmp_path / "out"
+    assert main(["label-batch", str(manifest), "--out", str(out), "--frames", "30", "--workers", "1",
+                 "--min-motion", "60"]) == 0
+    assert "2 labelled" in capsys.readouterr().out
+    rows_a, rows_b = read_table(out / "a" / "labels.csv"), read_table(out / "b" / "labels.csv")
+    assert (len(rows_a), len(rows_b)) == (13, 13)  # of 36 frames; each label needs a later pair frame
+    assert max(int(r["frame"]) for r in rows_a + rows_b) <= 29
+    assert all(float(r["road_width_frac"]) == int(r["frame"]) / 100 for r in rows_a)
+    assert all(r["road_width_frac"] == "" for r in rows_b)
+    with pytest.raises(UserError, match="--frames must be at least 1"):
+        run_batch(manifest, tmp_path / "none", CONFIG, max_frames=0, log=lambda line: None)
+
+
 def test_batch_survives_a_kill(videos, tmp_path):
     out = tmp_path / "out"
     command = [sys.executable, "-m", "uavpatrol.cli.main", "label-batch", str(videos), "--out", str(out),

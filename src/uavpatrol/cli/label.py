@@ -56,11 +56,13 @@ def register(subparsers) -> None:
     evaluate.set_defaults(handler=run_eval)
 
     batch = subparsers.add_parser("label-batch", help="label many videos (resumable; local workers or Ray)")
-    batch.add_argument("input", help="folder of videos (boxes in VIDEO.box or truth.csv) or a manifest CSV")
+    batch.add_argument("input", help="folder of videos (boxes in VIDEO.box or truth.csv, road widths from truth.csv) "
+                       "or a manifest CSV (video, box_x, box_y, box_w, box_h[, road_widths])")
     batch.add_argument("--out", required=True, help="output root: one dataset folder per video")
     batch.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     batch.add_argument("--ray", metavar="ADDRESS", nargs="?", const="", default=None,
                        help="run on a Ray cluster (ADDRESS, or empty for a local Ray); needs uavpatrol[cluster]")
+    batch.add_argument("--frames", type=int, default=None, metavar="N", help="label at most N frames of each video")
     _add_method_options(batch)
     batch.set_defaults(handler=run_batch)
 
@@ -140,7 +142,7 @@ def run_eval(args) -> int:
 def run_batch(args) -> int:
     from uavpatrol.labeling.batch import run_batch as batch
 
-    summary = batch(args.input, args.out, _config(args), args.workers, args.ray)
+    summary = batch(args.input, args.out, _config(args), args.workers, args.ray, max_frames=args.frames)
     print(f"{summary['done']} labelled, {summary['skipped_finished']} already finished, "
           f"{summary['failed']} failed -> {args.out}/batch.json")
     return 1 if summary["failed"] else 0

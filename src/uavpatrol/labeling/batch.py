@@ -8,7 +8,9 @@ skips finished videos and redoes the others, so nothing is lost or done twice.
 Where boxes come from, for a folder of videos: ``VIDEO.box`` next to a video (one line
 ``X,Y,W,H``), else a ``truth.csv`` in the video's folder (simulator footage, first row).
 A manifest CSV (columns ``video, box_x, box_y, box_w, box_h``; paths relative to the
-manifest) lists videos and boxes explicitly.
+manifest) lists videos and boxes explicitly. Road widths (``frame, road_width_frac``, as
+``uavpatrol label --road-widths``) come from a ``truth.csv`` in the video's folder, or a
+manifest's optional ``road_widths`` column (a CSV path; empty for none).
 
 Ray (``pip install 'uavpatrol[cluster]'``) runs the same jobs as remote tasks; every node
 must see the input and output paths (a shared file system).
@@ -26,7 +28,7 @@ from pathlib import Path
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_write_json
 from uavpatrol.labeling.pipeline import LabelConfig, label_video
-from uavpatrol.labeling.truth import first_box
+from uavpatrol.labeling.truth import first_box, road_widths
 from uavpatrol.labeling.writer import is_finished, read_table
 
 VIDEO_SUFFIXES = (".mp4", ".mov", ".avi", ".mkv", ".m4v")
@@ -39,6 +41,8 @@ class Job:
     video: str
     box: tuple[float, float, float, float]
     out_dir: str
+    road_widths: str | None = None
+    """CSV with ``frame, road_width_frac`` for the labels' road widths, or None."""
 
 
 def parse_box(text: str, where: str) -> tuple[float, float, float, float]:
@@ -69,7 +73,9 @@ def discover(input_path, out_root) -> list[Job]:
             video = (input_path.parent / row["video"]).resolve()
             box = parse_box(",".join(row.get(c, "") for c in ("box_x", "box_y", "box_w", "box_h")),
                             f"{input_path}, line {number}")
-            jobs.append(Job(str(video), box, str(out_root / _name(video, video.parent))))
+            widths = (row.get("road_widths") or "").strip()
+            jobs.append(Job(str(video), box, str(out_root / _name(video, video.parent)),
+                            str((input_path.parent / widths).resolve()) if widths else None))
     elif input_path.is_dir():
         videos = sorted(p for p in input_path.rglob("*") if p.suffix.lower() in VIDEO_SUFFIXES and p.is_file())
         for video in videos:
@@ -81,7 +87,9 @@ def discover(input_path, out_root) -> list[Job]:
             else:
                 raise UserError(f"no box for {video}: write X,Y,W,H into {box_file.name} beside it "
                                 "or give a manifest CSV")
-            jobs.append(Job(str(video), box, str(out_root / _name(video, input_path))))
+            truth = video.parent / "truth.csv"
+            jobs.append(Job(str(video), box, str(out_root / _name(video, input_path)),
+                            str(truth) if truth.is_file() else None))
     else:
         raise UserError(f"{input_path} does not exist; give a folder of videos or a manifest CSV")
     if not jobs:
@@ -92,14 +100,16 @@ def discover(input_path, out_root) -> list[Job]:
     return jobs
 
 
-def label_job(job: Job, config: LabelConfig) -> dict:
-    """Label one job (in a worker); a dict of its outcome, never raising for bad input."""
+def label_job(job: Job, config: LabelConfig, max_frames: int | None = None) -> dict:
+    """Label one job (in a worker), at most ``max_frames`` frames; a dict of its outcome,
+    never raising for bad input."""
     import cv2
 
     cv2.setNumThreads(1)
     started = time.perf_counter()
     try:
-        summary = label_video(job.video, job.box, job.out_dir, config)
+        widths = road_widths(job.road_widths) if job.road_widths else None
+        summary = label_video(job.video, job.box, job.out_dir, config, widths, max_frames=max_frames)
     except UserError as exc:
         return {"video": job.video, "out_dir": job.out_dir, "status": "failed", "message": str(exc),
                 "labelled": 0, "frames": 0, "seconds": round(time.perf_counter() - started, 3)}
@@ -113,14 +123,14 @@ def _remove_stale_partials(job: Job) -> None:
         shutil.rmtree(stale, ignore_errors=True)
 
 
-def _run_local(jobs, config, workers: int, report):
+def _run_local(jobs, config, max_frames, workers: int, report):
     if workers == 1:
         for job in jobs:
-            report(label_job(job, config))
+            report(label_job(job, config, max_frames))
         return
     context = multiprocessing.get_context("spawn")
     with context.Pool(workers) as pool:
-        for result in pool.imap_unordered(_label_job_star, [(job, config) for job in jobs]):
+        for result in pool.imap_unordered(_label_job_star, [(job, config, max_frames) for job in jobs]):
             report(result)
 
 
@@ -128,7 +138,7 @@ def _label_job_star(args):
     return label_job(*args)
 
 
-def _run_ray(jobs, config, address: str, report):
+def _run_ray(jobs, config, max_frames, address: str, report):
     try:
         import ray
     except ImportError:
@@ -136,21 +146,24 @@ def _run_ray(jobs, config, address: str, report):
                         "(or run without --ray to use local worker processes)") from None
     ray.init(address=address or None, ignore_reinit_error=True)
     remote = ray.remote(label_job)
-    pending = [remote.remote(job, config) for job in jobs]
+    pending = [remote.remote(job, config, max_frames) for job in jobs]
     while pending:
         done, pending = ray.wait(pending, num_returns=1)
         report(ray.get(done[0]))
 
 
 def run_batch(input_path, out_root, config: LabelConfig = LabelConfig(), workers: int = 2,
-              ray_address: str | None = None, log=None) -> dict:
-    """Label every job of ``input_path`` into ``out_root``; skip finished ones.
+              ray_address: str | None = None, log=None, max_frames: int | None = None) -> dict:
+    """Label every job of ``input_path`` into ``out_root`` (at most ``max_frames`` frames
+    of each video); skip finished ones.
 
     Returns the summary also written to ``out_root/batch.json``: per-video outcomes and
     counts (``done``, ``skipped_finished``, ``failed``). ``log(line)`` receives progress.
     """
     if workers < 1:
         raise UserError(f"--workers must be at least 1, got {workers}")
+    if max_frames is not None and max_frames < 1:
+        raise UserError(f"--frames must be at least 1, got {max_frames}")
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     out_root = Path(out_root)
     jobs = discover(input_path, out_root)
@@ -167,9 +180,9 @@ def run_batch(input_path, out_root, config: LabelConfig = LabelConfig(), workers
 
     if todo:
         if ray_address is not None:
-            _run_ray(todo, config, ray_address, report)
+            _run_ray(todo, config, max_frames, ray_address, report)
         else:
-            _run_local(todo, config, min(workers, len(todo)), report)
+            _run_local(todo, config, max_frames, min(workers, len(todo)), report)
     summary = {"input": str(input_path), "method": config.method, "jobs": [asdict(j) for j in jobs],
                "results": results, "done": sum(r["status"] != "failed" for r in results),
                "skipped_finished": len(jobs) - len(todo), "failed": sum(r["status"] == "failed" for r in results)}
