@@ -9,7 +9,7 @@ from uavpatrol.control.command import Telemetry
 from uavpatrol.control.safety import limit_breach
 from uavpatrol.errors import UserError
 from uavpatrol.link.geo import GeoOrigin
-from uavpatrol.runtime.flight import load_geofence, safety_limits
+from uavpatrol.runtime.flight import load_geofence, safety_limits, takeoff_timeout_s
 
 
 def test_geofence_in_local_metres(tmp_path):
@@ -64,3 +64,8 @@ def test_fly_refuses_a_speed_limit_beyond_the_paper_range_before_it_connects():
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 2
     assert "max_forward_mps = 12.0 must be in (0, 10] m/s" in result.stderr
+
+
+def test_the_take_off_timeout_leaves_room_for_a_slow_climb():
+    assert takeoff_timeout_s(60.0) == 90.0  # PX4's default 1.5 m/s climbs 60 m in 40 s
+    assert takeoff_timeout_s(120.0) == 150.0 and takeoff_timeout_s(0.0) == 30.0

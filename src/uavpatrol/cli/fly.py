@@ -29,6 +29,8 @@ def register(subparsers) -> None:
                    help="WGS84 point of local (0, 0) [deg] (default: the world's origin with --world, else the "
                         "first GPS fix)")
     p.add_argument("--altitude", type=float, default=60.0, help="take-off altitude [m] (default 60)")
+    p.add_argument("--takeoff-timeout", type=float, default=None, metavar="S",
+                   help="longest take-off [s] before fly gives up (default: 30 s + 1 s per metre of altitude)")
     p.add_argument("--max-speed", type=float, metavar="M/S",
                    help="forward speed limit [m/s], never exceeded (default 10, the paper's range)")
     p.add_argument("--max-distance", type=float, metavar="M",
@@ -102,6 +104,8 @@ def run(args) -> int:
     from uavpatrol.runtime.loop import LoopConfig
     from uavpatrol.runtime.watchdog import WatchdogConfig
 
+    if args.takeoff_timeout is not None and not args.takeoff_timeout > 0:
+        raise UserError(f"--takeoff-timeout must be positive, got {args.takeoff_timeout}")
     station_config = _station_config(args)
     world = None
     if args.world is not None:
@@ -124,7 +128,8 @@ def run(args) -> int:
     log = args.log or f"runs/flights/fly-{datetime.datetime.now():%Y%m%d-%H%M%S}.jsonl"
     map_instructions, timed = load_instructions(args.instructions) if args.instructions else ((), ())
     plan = FlightPlan(altitude_m=args.altitude, instructions=tuple(map_instructions), timed=tuple(timed),
-                      controller=controller, watchdog=watchdog, loop=loop, log_path=log)
+                      controller=controller, watchdog=watchdog, loop=loop, log_path=log,
+                      takeoff_timeout_s=args.takeoff_timeout)
     link = open_link(args.link, args.video, args.dji_telemetry_port, origin)
     bus = MessageBus()
     station = None

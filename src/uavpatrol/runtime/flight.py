@@ -184,6 +184,19 @@ def flight_header(link_name: str, controller: ControllerConfig, watchdog: Watchd
             "instructions": [i.to_dict() for i in instructions]}
 
 
+SLOWEST_CLIMB_MPS = 1.0
+"""The slowest take-off climb [m/s] planned for (PX4's MPC_TKO_SPEED defaults to 1.5 m/s)."""
+TAKEOFF_MARGIN_S = 30.0
+"""Time [s] for arming, mode changes and the climb's start and end, beyond the climb."""
+
+
+def takeoff_timeout_s(altitude_m: float) -> float:
+    """How long [s] a take-off to ``altitude_m`` [m] may take before it counts as failed:
+    ``TAKEOFF_MARGIN_S + altitude / SLOWEST_CLIMB_MPS`` (90 s to 60 m). A fixed 30 s
+    failed PX4's 1.5 m/s take-off to 60 m (40 s of climb)."""
+    return TAKEOFF_MARGIN_S + max(0.0, float(altitude_m)) / SLOWEST_CLIMB_MPS
+
+
 @dataclass(frozen=True)
 class FlightPlan:
     """Everything :func:`fly` needs besides the link and the policy."""
@@ -197,6 +210,8 @@ class FlightPlan:
     loop: LoopConfig = LoopConfig()
     log_path: str | None = None
     connect_timeout_s: float = 15.0
+    takeoff_timeout_s: float | None = None
+    """Longest take-off [s]; None: :func:`takeoff_timeout_s` of the altitude."""
 
 
 def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None) -> dict:
@@ -211,7 +226,9 @@ def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None
     writer = None
     try:
         try:
-            link.arm_and_takeoff(plan.altitude_m)
+            timeout = plan.takeoff_timeout_s if plan.takeoff_timeout_s is not None else takeoff_timeout_s(
+                plan.altitude_m)
+            link.arm_and_takeoff(plan.altitude_m, timeout_s=timeout)
         except LinkError as exc:
             raise UserError(f"take-off failed: {exc}") from exc
         deadline = time.monotonic() + plan.connect_timeout_s
