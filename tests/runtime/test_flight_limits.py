@@ -69,3 +69,19 @@ def test_fly_refuses_a_speed_limit_beyond_the_paper_range_before_it_connects():
 def test_the_take_off_timeout_leaves_room_for_a_slow_climb():
     assert takeoff_timeout_s(60.0) == 90.0  # PX4's default 1.5 m/s climbs 60 m in 40 s
     assert takeoff_timeout_s(120.0) == 150.0 and takeoff_timeout_s(0.0) == 30.0
+
+
+def test_fly_tightens_the_yaw_limit_to_what_the_link_can_command():
+    import math
+
+    from uavpatrol.link import djiproto
+    from uavpatrol.link.djiapp import DjiAppLink
+    from uavpatrol.link.sim import SimLink
+    from uavpatrol.runtime.flight import link_limits
+
+    dji = link_limits(ControllerConfig(), DjiAppLink("127.0.0.1"))
+    assert dji.max_yaw_rate_rps == pytest.approx(math.radians(30.0))
+    assert djiproto.virtual_stick(0.0, 0.0, dji.max_yaw_rate_rps)["yaw"] == pytest.approx(-1.0)  # full stick
+    assert link_limits(ControllerConfig(), SimLink()) == ControllerConfig()
+    tight = ControllerConfig(max_yaw_rate_rps=0.2)
+    assert link_limits(tight, DjiAppLink("127.0.0.1")) is tight  # never loosened

@@ -17,6 +17,7 @@ app's stream also count as hearing from it.
 
 from __future__ import annotations
 
+import math
 import socket
 import threading
 import time
@@ -39,6 +40,7 @@ class DjiAppLink(DroneLink):
     for (default: the first GPS fix)."""
 
     expected_telemetry_period_s = 2.0
+    max_yaw_rate_rps = math.radians(dj.STICK_YAW_DPS)  # the app's full yaw stick
 
     def __init__(self, host: str, port: int = dj.APP_COMMAND_PORT, telemetry_port: int = dj.STATION_TELEMETRY_PORT,
                  video_url: str | None = None, geo_origin: GeoOrigin | None = None,

@@ -176,6 +176,15 @@ def safety_limits(config: ControllerConfig, max_speed_mps: float | None = None,
         raise UserError(f"{exc} (check --max-speed, --max-distance, --low-battery and --geofence)") from exc
 
 
+def link_limits(config: ControllerConfig, link: DroneLink) -> ControllerConfig:
+    """``config`` with its yaw-rate limit tightened to what ``link`` can command (the DJI
+    app's full yaw stick is 30 deg/s): the controller then plans with the yaw rate the drone
+    will fly, and the log holds the commands it is actually sent."""
+    if link.max_yaw_rate_rps is None or link.max_yaw_rate_rps >= config.max_yaw_rate_rps:
+        return config
+    return dataclasses.replace(config, max_yaw_rate_rps=link.max_yaw_rate_rps)
+
+
 def flight_header(link_name: str, controller: ControllerConfig, watchdog: WatchdogConfig,
                   telemetry_period_s: float, home_m, instructions) -> dict:
     """The flight-log header :mod:`uavpatrol.runtime.replay` rebuilds the pilot from."""
@@ -237,11 +246,12 @@ def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None
                 raise UserError(f"{link.name} sent no telemetry within {plan.connect_timeout_s:.0f} s")
             time.sleep(0.02)
         home_m = (first.x_m, first.y_m)
-        pilot = Pilot(plan.controller, plan.watchdog, link.expected_telemetry_period_s, home_m,
+        controller = link_limits(plan.controller, link)
+        pilot = Pilot(controller, plan.watchdog, link.expected_telemetry_period_s, home_m,
                       list(plan.instructions))
         if plan.log_path:
             writer = FlightLogWriter(plan.log_path, flight_header(
-                link.name, plan.controller, plan.watchdog, link.expected_telemetry_period_s, home_m,
+                link.name, controller, plan.watchdog, link.expected_telemetry_period_s, home_m,
                 plan.instructions))
             bus.add_callback(writer.write)
         loop = RuntimeLoop(link, policy, pilot, bus, plan.loop, [timed_operator(t) for t in plan.timed])
