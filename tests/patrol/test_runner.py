@@ -91,8 +91,9 @@ def test_instruction_file_entries():
     assert [(t.time_s, t.text) for t in during] == [(5.0, "turn left at the next crossing"), (7.0, "instruction"),
                                                     (12.0, "stop")]
     assert during[0].value.turn_rad == pytest.approx(NORTH) and during[2].value is PatrolEvent.STOP
-    for bad, message in [([{"turn_deg": 90}], "instruction entry 0: an instruction without a map point needs a time_s"),
-                         ([{"time_s": 1, "phrase": "fly to the moon"}], "instruction entry 0: cannot understand"),
+    before, during = parse_instruction_entries([{"turn_deg": 90}])  # no point, no time: from the start
+    assert before == [] and [(t.time_s, t.value.turn_rad) for t in during] == [(0.0, pytest.approx(NORTH))]
+    for bad, message in [([{"time_s": 1, "phrase": "fly to the moon"}], "instruction entry 0: cannot understand"),
                          ([{"time_s": 1, "button": "up"}], "instruction entry 0: 'up' is not a valid Button"),
                          ([{"time_s": -1, "button": "stop"}], "instruction entry 0: time_s must be >= 0"),
                          ([{"time_s": 1, "button": "stop", "x": 1}], "instruction entry 0: unexpected key(s) x"),

@@ -1,13 +1,14 @@
 """The instructions file of a patrol or a flight (``--instructions FILE``). Pure, no I/O.
 
-A JSON list (or ``{"instructions": [...]}``)
-whose entries are
+A JSON list (or ``{"instructions": [...]}``) whose entries are
 
 - a map instruction, given before take-off: ``{"point_m": [x, y], "yaw_deg": 180,
   "radius_m": 50}`` or with ``"turn_deg"`` (+ = left) instead of ``"yaw_deg"``;
 - something given during the flight at ``time_s`` [s]: ``{"time_s": 30, "phrase": "turn
   left at the next crossing"}``, ``{"time_s": 12, "button": "stop"}`` (left, straight,
-  right, stop, resume, return_home), or an instruction's keys with ``time_s``.
+  right, stop, resume, return_home), or an instruction's keys with ``time_s``;
+- an instruction with neither a point nor a time (``{"turn_deg": -90}``: right at the
+  next junction): given at 0 s, when the patrol starts.
 
 A route file (``uavpatrol-route/1``) is read the same way (its ``instructions``).
 """
@@ -48,9 +49,10 @@ def parse_instruction_entries(entries) -> tuple[list[Instruction], list[TimedInp
             entry = dict(entry)
             if "time_s" not in entry:
                 instruction = instruction_from_dict(entry)
-                if not instruction.on_map:
-                    raise ValueError("an instruction without a map point needs a time_s (when it is given)")
-                before.append(instruction)
+                if instruction.on_map:
+                    before.append(instruction)
+                else:
+                    during.append(TimedInput(0.0, instruction, "instruction"))
                 continue
             at = float(entry.pop("time_s"))
             if not at >= 0:

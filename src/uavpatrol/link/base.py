@@ -57,11 +57,11 @@ class DroneLink(abc.ABC):
 
     name: str = "link"
     expected_telemetry_period_s: float = 0.1
+    """How often the drone sends telemetry [s]; the watchdog's silence limit is never
+    shorter than 2.5 periods (the DJI app reports every 2 s)."""
     max_yaw_rate_rps: float | None = None
     """The fastest yaw rate [rad/s] the link can command (None: the controller's limit);
     ``fly`` tightens the controller to it, so that the log shows what the drone is told."""
-    """How often the drone sends telemetry [s]; the watchdog's silence limit is never
-    shorter than 2.5 periods (the DJI app reports every 2 s)."""
 
     def __init__(self):
         self._lock = threading.Lock()

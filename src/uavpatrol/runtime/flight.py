@@ -86,20 +86,15 @@ def load_policy(model: str, world=None, intra_op_threads: int | None = None):
 
 def load_instructions(path) -> tuple[list[Instruction], list[TimedInput]]:
     """(map instructions, inputs given during the flight by time) from an instructions file
-    (:mod:`uavpatrol.control.instruction_file`) or a route file; an entry with neither a
-    point nor a time (a turn at the next junction) is given at 0 s. UserError naming the
-    file and the entry when one is invalid."""
+    (:mod:`uavpatrol.control.instruction_file`) or a route file; UserError naming the file
+    and the entry when one is invalid."""
     path = Path(path)
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise UserError(f"cannot read instructions {path}: {exc}") from exc
-    entries = data.get("instructions") if isinstance(data, dict) else data
-    if isinstance(entries, list):  # an instruction without a point or a time acts from take-off on
-        entries = [{**e, "time_s": 0.0} if isinstance(e, dict) and "point_m" not in e and "time_s" not in e else e
-                   for e in entries]
     try:
-        map_instructions, timed = parse_instruction_entries(entries)
+        map_instructions, timed = parse_instruction_entries(data)
         for entry in timed:
             timed_operator(entry)
     except ValueError as exc:
