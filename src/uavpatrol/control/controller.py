@@ -134,6 +134,8 @@ class PatrolController:
         self._instruction_events: list[tuple[str, int]] = []
         self._commit: tuple[int, float, float] | None = None
         """(instruction id, until time [s], target heading [rad]) of an instructed turn under way."""
+        self._hold: tuple[float, float] | None = None
+        """(until time [s], heading [rad]) held after an instructed turn reached its heading."""
 
     @property
     def state(self) -> PatrolState:
@@ -230,6 +232,8 @@ class PatrolController:
                  and guidance.ahead_m > cfg.map_turn_lead_m and self._commit is None)
         chosen = choose_candidate(cands, None if early else desired)
         chosen = self._committed_turn(telemetry, guidance, chosen, near_turn)
+        if self._commit is None and self._hold is not None:
+            chosen = self._held_turn(telemetry, cands, chosen)
         factor = 1.0
         if guidance.in_map_zone and guidance.desired_direction is not None:
             match = cfg.instruction_match_rad / DIRECTION_FULL_SCALE_RAD
@@ -271,13 +275,29 @@ class PatrolController:
             return chosen
         remaining = float(wrap_angle_rad(commit[2] - telemetry.yaw_rad)) / DIRECTION_FULL_SCALE_RAD
         abandoned = self.instructions.status(commit[0]) not in ("active", "done")  # missed, cancelled, replaced
-        if abandoned or now_s > commit[1] or abs(remaining) * DIRECTION_FULL_SCALE_RAD <= cfg.turn_commit_done_rad:
+        reached = abs(remaining) * DIRECTION_FULL_SCALE_RAD <= cfg.turn_commit_done_rad
+        if abandoned or now_s > commit[1] or reached:
             self._commit = None
+            if reached and not abandoned and cfg.turn_hold_s > 0:
+                self._hold = (now_s + cfg.turn_hold_s, commit[2])
             return chosen
         if chosen is not None and on_instructed_side(chosen.direction, remaining, cfg.instruction_min_turn):
             return chosen
         direction = max(-cfg.turn_commit_direction, min(cfg.turn_commit_direction, remaining))
         return Candidate(direction=direction, mean_density=cfg.candidate_threshold, start=direction, end=direction)
+
+    def _held_turn(self, telemetry: Telemetry, cands, chosen: Candidate | None) -> Candidate | None:
+        """Within ``turn_hold_s`` of a finished instructed turn: the candidate closest to the
+        turn's heading, steered at most ``turn_hold_rad`` away from that heading."""
+        until, heading = self._hold
+        if telemetry.time_s > until or chosen is None:
+            self._hold = None if telemetry.time_s > until else self._hold
+            return chosen
+        offset = float(wrap_angle_rad(heading - telemetry.yaw_rad)) / DIRECTION_FULL_SCALE_RAD
+        best = choose_candidate(cands, offset) or chosen
+        span = self.config.turn_hold_rad / DIRECTION_FULL_SCALE_RAD
+        direction = max(offset - span, min(offset + span, best.direction))
+        return Candidate(direction=direction, mean_density=best.mean_density, start=best.start, end=best.end)
 
     def _return(self, telemetry: Telemetry) -> ControlStep:
         target, distance = safety.return_home_command(telemetry, self.home_m, self.config)
