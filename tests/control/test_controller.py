@@ -341,3 +341,17 @@ def test_after_an_instructed_turn_its_heading_is_held_for_a_while():
     step_with(plain, ahead, yaw=0.05, position=(13.0, 20.0), t=3.2)
     assert step_with(plain, right, yaw=0.0, position=(20.0, 20.0), t=4.0).chosen.direction == (
         pytest.approx(-25 / 90, abs=0.02))
+
+
+def test_a_plain_left_or_right_turn_holds_no_heading():
+    """A map "right" (turn_rad) is only ~90 deg: the branch may lie at 60 deg, so nothing is held."""
+    config = ControllerConfig(turn_hold_s=6.0)
+    ahead = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.0, -0.5, 0.5]))
+    right = Mixture(np.array([1.0, 0.0, 0.0]), np.array([-25 / 90, -0.9, 0.9]))
+    controller = patrolling(config)
+    controller.handle(Instruction(turn_rad=-math.pi / 2, point_m=(1.0, 20.0)))
+    step_with(controller, ahead, position=(0.0, 0.0), t=0.0)
+    assert step_with(controller, ahead, position=(0.0, 17.0), t=1.5).chosen.direction == pytest.approx(-0.5)
+    step_with(controller, ahead, yaw=0.05, position=(13.0, 20.0), t=3.2)
+    assert step_with(controller, right, yaw=0.0, position=(20.0, 20.0), t=4.0).chosen.direction == (
+        pytest.approx(-25 / 90, abs=0.02))

@@ -130,7 +130,8 @@ class ControllerConfig:
     the fields (tuning worlds 900-939, with the two constants below: direction score 91.4 %
     -> 94.2 %, routes completed 28 -> 29 of 40, instructions 96 -> 100 of 120)."""
     turn_hold_s: float = 6.0
-    """For this long [s] after an instructed turn has reached its heading, the branch
+    """For this long [s] after a map instruction's turn has reached the heading the
+    instruction gives (``yaw_rad``; a plain left/right gives none to hold), the branch
     closest to that heading is followed and steered at most ``turn_hold_rad`` away from
     it (0: no hold). Handed straight back to the network, a drone that had cut the corner
     of a junction whose branches are ~40 deg apart read the neighbouring branch as its

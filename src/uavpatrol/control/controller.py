@@ -9,7 +9,9 @@ Per control period (10 Hz) while patrolling:
    the current heading, see :mod:`uavpatrol.control.instructions`), else the straightest. A
    map instruction's turn waits for its point (``map_turn_lead_m`` ahead), then is
    committed to, into the branch shown or, if none is, towards the instruction's heading,
-   until within ``turn_commit_done_rad`` of it;
+   until within ``turn_commit_done_rad`` of it; for ``turn_hold_s`` afterwards the
+   candidate nearest that heading is followed, at most ``turn_hold_rad`` away from it
+   (for an instruction that gives a heading, not a plain left/right);
 3. commands: yaw rate = ``yaw_gain_per_s`` (``turn_yaw_gain_per_s`` during a committed
    turn) x the chosen direction's angle; forward speed from the chosen run's mean density
    (slow when unsure; at most ``turn_speed_mps`` in a turn; times
@@ -278,7 +280,9 @@ class PatrolController:
         reached = abs(remaining) * DIRECTION_FULL_SCALE_RAD <= cfg.turn_commit_done_rad
         if abandoned or now_s > commit[1] or reached:
             self._commit = None
-            if reached and not abandoned and cfg.turn_hold_s > 0:
+            # only a heading the user gave is the branch's; "left" is just ~90 deg
+            if (reached and not abandoned and cfg.turn_hold_s > 0
+                    and self.instructions.instruction(commit[0]).yaw_rad is not None):
                 self._hold = (now_s + cfg.turn_hold_s, commit[2])
             return chosen
         if chosen is not None and on_instructed_side(chosen.direction, remaining, cfg.instruction_min_turn):
