@@ -272,10 +272,10 @@ def test_at_the_instruction_point_the_turn_is_taken_even_without_a_visible_branc
     controller = patrolling()
     controller.handle(Instruction(yaw_rad=NORTH - math.pi / 2, point_m=(1.0, 20.0)))  # right, 20 m ahead
     assert step_with(controller, ahead, position=(0.0, 0.0), t=0.0).chosen.direction == pytest.approx(0.0, abs=1e-3)
-    # 5 m before the point (lead 4 m): still the road ahead
-    assert step_with(controller, ahead, position=(0.0, 15.0), t=1.0).chosen.direction == pytest.approx(0.0, abs=1e-3)
-    # 3 m before it, though the network shows no branch: turn right, at most 45 deg
-    assert step_with(controller, ahead, position=(0.0, 17.0), t=1.5).chosen.direction == pytest.approx(-0.5)
+    # 11 m before the point (lead 10 m): still the road ahead
+    assert step_with(controller, ahead, position=(0.0, 9.0), t=1.0).chosen.direction == pytest.approx(0.0, abs=1e-3)
+    # 9 m before it, though the network shows no branch: turn right, at most 45 deg
+    assert step_with(controller, ahead, position=(0.0, 11.0), t=1.5).chosen.direction == pytest.approx(-0.5)
     # the instruction is consumed 10 m past the point; the turn goes on to within 5 deg
     out = step_with(controller, ahead, yaw=NORTH - 1.3, position=(11.0, 20.0), t=3.0)
     assert controller.instructions.status(1) == "done"
@@ -292,17 +292,17 @@ def test_a_map_instructions_branch_waits_for_its_point_and_is_then_turned_into_b
     config = ControllerConfig(speed_smoothing=0.0, max_yaw_accel_rps2=50.0, max_forward_accel_mps2=50.0)
     controller = patrolling(config)
     controller.handle(Instruction(yaw_rad=NORTH + math.pi / 2, point_m=(0.0, 20.0)))
-    # seen 20 m (then 5 m) before the point: the road straight on is kept
+    # seen 20 m (then 11 m) before the point: the road straight on is kept
     assert step_with(controller, SIDE_T, position=(0.0, 0.0), t=0.0).chosen.direction == pytest.approx(0.0, abs=1e-3)
-    assert step_with(controller, SIDE_T, position=(0.0, 15.0), t=1.0).chosen.direction == pytest.approx(0.0, abs=1e-3)
-    # 3 m before it: the left branch, at the turn gain 2.0 /s: 2.0 x 0.899 x 90 deg = 2.83 rad/s,
+    assert step_with(controller, SIDE_T, position=(0.0, 9.0), t=1.0).chosen.direction == pytest.approx(0.0, abs=1e-3)
+    # 9 m before it: the left branch, at the turn gain 2.0 /s: 2.0 x 0.899 x 90 deg = 2.83 rad/s,
     # clipped to the 90 deg/s limit, and at most the turn speed of 4 m/s
-    out = step_with(controller, SIDE_T, position=(0.0, 17.0), t=1.5)
+    out = step_with(controller, SIDE_T, position=(0.0, 11.0), t=1.5)
     assert out.chosen.direction == pytest.approx(0.899, abs=1e-3)
     assert out.command.yaw_rate_rps == pytest.approx(math.pi / 2)
     # a certain branch would be flown at 8 x (0.2 + 0.8 x 0.96) = 7.7 m/s: capped at the turn speed
     only_left = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.6, -0.5, 0.5]))
-    assert step_with(controller, only_left, position=(0.0, 18.0), t=1.6).command.forward_mps == pytest.approx(4.0)
+    assert step_with(controller, only_left, position=(0.0, 12.0), t=1.6).command.forward_mps == pytest.approx(4.0)
     # without the instruction's turn under way the cautious gain: 0.6 x 0.1 x 90 deg
     plain = patrolling(config)
     slight = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.1, -0.5, 0.5]))

@@ -113,16 +113,16 @@ class ControllerConfig:
     5 deg rather than the 20 deg that consumes an instruction: handed back to the network 20
     deg off the new road, the drone often read the junction behind it as the road and
     left the route (tuning worlds 900-919: routes completed 11 -> 15 of 20)."""
-    map_turn_lead_m: float = 4.0
+    map_turn_lead_m: float = 10.0
     """Near a map instruction that asks for a turn, commit to it once its point is this
     close [m] ahead along the heading (or passed), even while the network shows no branch
-    on that side: the user's map says the branch is there. 4 m rather than the 10 m that
-    left room for the GPS error: committed 10 m early the drone cut the corner of the
-    junction by ~6 m and came out nearer the neighbouring branch. With ``turn_hold_s`` 6 s,
-    tuning worlds 900-939 / 940-979 completed 32 / 28 of 40 routes at 10 m, 33 / 29 at
-    6 m, 34 / 29 at 4 m, 35 / 28 at 2 m (direction score 94.4 / 91.6 % at 4 m, 94.1 / 90.9 %
-    at 2 m). Without the hold 2, 5, 8 and 10 m were equal within the spread (29-30 of
-    40 on 900-939)."""
+    on that side: the user's map says the branch is there. 10 m leaves room for the GPS
+    error (~2 m bias) and the turn itself; on tuning worlds 900-939 2, 5, 8 and 10 m were
+    equal within the spread (29-30 of 40 completed), and the oracle at an X-junction left
+    a 8 m road for 2.3 s at 5 m, never at 10 m. With ``turn_hold_s`` 6 s the network
+    completed 60 of 80 tuning routes (900-979) at 10 m, 62 at 6 m, 63 at 4 m, but the
+    oracle 80, 79 and 78 of 80: entering the junction at ~7 m/s, it overshot the later
+    turns, so 10 m stays."""
     turn_at_point: bool = True
     """Take a map instruction's branch only once its point is within ``map_turn_lead_m``
     ahead (before that, the straightest candidate), rather than as soon as the network shows
@@ -135,9 +135,9 @@ class ControllerConfig:
     closest to that heading is followed and steered at most ``turn_hold_rad`` away from
     it (0: no hold). Handed straight back to the network, a drone that had cut the corner
     of a junction whose branches are ~40 deg apart read the neighbouring branch as its
-    road. Tuning worlds 900-939 / 940-979 (with ``map_turn_lead_m`` 4): routes completed
-    30 / 25 of 40 without the hold (lead 10 m), 32 / 28 at 6 s (lead 10 m), 34 / 29 at
-    6 s; 2 s and 4 s held less (30, 32 / 27), 8 s the same as 6 s."""
+    road. Tuning worlds 900-939 / 940-979: routes completed 30 / 25 of 40 without the
+    hold, 32 / 28 at 6 s; 2 s and 4 s held less (30, 32 / 27); 8 s (with a 4 m lead) the
+    same as 6 s. The oracle completes all 80 with it."""
     turn_hold_rad: float = math.radians(10)
     turn_commit_direction: float = 0.5
     """Largest normalised direction (0.5 = 45 deg) steered while committed to a turn."""
