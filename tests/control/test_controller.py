@@ -355,3 +355,31 @@ def test_a_plain_left_or_right_turn_holds_no_heading():
     step_with(controller, ahead, yaw=0.05, position=(13.0, 20.0), t=3.2)
     assert step_with(controller, right, yaw=0.0, position=(20.0, 20.0), t=4.0).chosen.direction == (
         pytest.approx(-25 / 90, abs=0.02))
+
+
+def test_another_instruction_ends_the_hold():
+    config = ControllerConfig(turn_hold_s=6.0)
+    ahead = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.0, -0.5, 0.5]))
+
+    def turned_east():
+        controller = patrolling(config)
+        controller.handle(Instruction(yaw_rad=0.0, point_m=(1.0, 20.0)))
+        step_with(controller, ahead, position=(0.0, 0.0), t=0.0)
+        step_with(controller, ahead, position=(0.0, 17.0), t=1.5)
+        step_with(controller, ahead, yaw=0.05, position=(13.0, 20.0), t=3.2)
+        return controller
+
+    held = turned_east()  # an X ahead, held east: straight on
+    assert step_with(held, CROSS, yaw=0.0, position=(20.0, 20.0), t=4.0).chosen.direction == (
+        pytest.approx(0.0, abs=1e-3))
+    told = turned_east()
+    told.handle(Button.LEFT)
+    assert step_with(told, CROSS, yaw=0.0, position=(20.0, 20.0), t=4.0).chosen.direction == (
+        pytest.approx(0.899, abs=1e-3))
+    # the next map instruction's zone (42 m on) does not end it: its turn waits for its point
+    two = Mixture(np.array([0.5, 0.5, 0.0]), np.array([0.0, 0.2, -0.9]))  # heading 0.2 rad right of east
+    nearer_east = max(c.direction for c in candidates(two, config.candidate_threshold, config.grid_points))
+    zoned = turned_east()
+    zoned.handle(Instruction(yaw_rad=math.pi / 2, point_m=(55.0, 20.0)))
+    out = step_with(zoned, two, yaw=-0.2, position=(30.0, 20.0), t=4.0)
+    assert out.instruction_id == 2 and out.chosen.direction == pytest.approx(nearer_east)

@@ -136,8 +136,8 @@ class PatrolController:
         self._instruction_events: list[tuple[str, int]] = []
         self._commit: tuple[int, float, float] | None = None
         """(instruction id, until time [s], target heading [rad]) of an instructed turn under way."""
-        self._hold: tuple[float, float] | None = None
-        """(until time [s], heading [rad]) held after an instructed turn reached its heading."""
+        self._hold: tuple[int, float, float] | None = None
+        """(instruction id, until time [s], heading [rad]) held after an instructed turn reached its heading."""
 
     @property
     def state(self) -> PatrolState:
@@ -235,7 +235,7 @@ class PatrolController:
         chosen = choose_candidate(cands, None if early else desired)
         chosen = self._committed_turn(telemetry, guidance, chosen, near_turn)
         if self._commit is None and self._hold is not None:
-            chosen = self._held_turn(telemetry, cands, chosen)
+            chosen = self._held_turn(telemetry, guidance, cands, chosen)
         factor = 1.0
         if guidance.in_map_zone and guidance.desired_direction is not None:
             match = cfg.instruction_match_rad / DIRECTION_FULL_SCALE_RAD
@@ -283,20 +283,25 @@ class PatrolController:
             # only a heading the user gave is the branch's; "left" is just ~90 deg
             if (reached and not abandoned and cfg.turn_hold_s > 0
                     and self.instructions.instruction(commit[0]).yaw_rad is not None):
-                self._hold = (now_s + cfg.turn_hold_s, commit[2])
+                self._hold = (commit[0], now_s + cfg.turn_hold_s, commit[2])
             return chosen
         if chosen is not None and on_instructed_side(chosen.direction, remaining, cfg.instruction_min_turn):
             return chosen
         direction = max(-cfg.turn_commit_direction, min(cfg.turn_commit_direction, remaining))
         return Candidate(direction=direction, mean_density=cfg.candidate_threshold, start=direction, end=direction)
 
-    def _held_turn(self, telemetry: Telemetry, cands, chosen: Candidate | None) -> Candidate | None:
+    def _held_turn(self, telemetry: Telemetry, guidance, cands, chosen: Candidate | None) -> Candidate | None:
         """Within ``turn_hold_s`` of a finished instructed turn: the candidate closest to the
-        turn's heading, steered at most ``turn_hold_rad`` away from that heading."""
-        until, heading = self._hold
-        if telemetry.time_s > until or chosen is None:
-            self._hold = None if telemetry.time_s > until else self._hold
+        turn's heading, steered at most ``turn_hold_rad`` away from that heading. A button or
+        phrase taking over ends the hold; the next map instruction's zone does not (its
+        own turn waits for its point, and replaces the hold when committed)."""
+        instruction_id, until, heading = self._hold
+        other = guidance.instruction_id not in (None, instruction_id)
+        if telemetry.time_s > until or (other and not self.instructions.instruction(guidance.instruction_id).on_map):
+            self._hold = None
             return chosen
+        if chosen is None:
+            return None
         offset = float(wrap_angle_rad(heading - telemetry.yaw_rad)) / DIRECTION_FULL_SCALE_RAD
         best = choose_candidate(cands, offset) or chosen
         span = self.config.turn_hold_rad / DIRECTION_FULL_SCALE_RAD
