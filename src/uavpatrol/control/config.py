@@ -121,8 +121,8 @@ class ControllerConfig:
     equal within the spread (29-30 of 40 completed), and the oracle at an X-junction left
     a 8 m road for 2.3 s at 5 m, never at 10 m. With ``turn_hold_s`` 6 s the network
     completed 60 of 80 tuning routes (900-979) at 10 m, 62 at 6 m, 63 at 4 m, but the
-    oracle 80, 79 and 78 of 80: entering the junction at ~7 m/s, it overshot the later
-    turns, so 10 m stays."""
+    oracle 80 of 80 at 10 m, 79 at 8 and 6 m, and 38 of 40 (900-939) at 4 m: entering
+    the junction at ~7 m/s, it overshot the later turns, so 10 m stays."""
     turn_at_point: bool = True
     """Take a map instruction's branch only once its point is within ``map_turn_lead_m``
     ahead (before that, the straightest candidate), rather than as soon as the network shows
@@ -139,6 +139,8 @@ class ControllerConfig:
     hold, 32 / 28 at 6 s; 2 s and 4 s held less (30, 32 / 27); 8 s (with a 4 m lead) the
     same as 6 s. The oracle completes all 80 with it."""
     turn_hold_rad: float = math.radians(10)
+    """Largest angle [rad] the drone is steered away from the held heading (15 deg at 6 s:
+    31 of 40 on worlds 900-939, against 32 at 10 deg)."""
     turn_commit_direction: float = 0.5
     """Largest normalised direction (0.5 = 45 deg) steered while committed to a turn."""
     junction_min_frames: int = 3
