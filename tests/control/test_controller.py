@@ -310,76 +310,64 @@ def test_a_map_instructions_branch_waits_for_its_point_and_is_then_turned_into_b
         0.6 * step_with(patrolling(config), slight).chosen.direction * math.pi / 2)
 
 
+AHEAD = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.0, -0.5, 0.5]))
+RIGHT_25 = Mixture(np.array([1.0, 0.0, 0.0]), np.array([-25 / 90, -0.9, 0.9]))  # a road 25 deg right
+TWO_NEAR = Mixture(np.array([0.5, 0.5, 0.0]), np.array([0.0, 0.2, -0.9]))      # straight on and 18 deg left
+
+
+def turned_east(config, instruction=None):
+    """A controller that has just finished a map turn east (heading 0), at t = 3.2 s."""
+    controller = patrolling(config)
+    controller.handle(instruction or Instruction(yaw_rad=0.0, point_m=(1.0, 20.0)))  # right, 20 m ahead
+    step_with(controller, AHEAD, position=(0.0, 0.0), t=0.0)
+    assert step_with(controller, AHEAD, position=(0.0, 17.0), t=1.5).chosen.direction == pytest.approx(-0.5)
+    # within 5 deg of east: the turn is over, the network's road ahead (0.0) is within any hold
+    assert step_with(controller, AHEAD, yaw=0.05, position=(13.0, 20.0), t=3.2).chosen.direction == (
+        pytest.approx(0.0, abs=1e-3))
+    return controller
+
+
 def test_after_an_instructed_turn_its_heading_is_held_for_a_while():
     config = ControllerConfig(turn_hold_s=6.0)
-    ahead = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.0, -0.5, 0.5]))
-    controller = patrolling(config)
-    controller.handle(Instruction(yaw_rad=0.0, point_m=(1.0, 20.0)))  # right (east), 20 m ahead
-    step_with(controller, ahead, position=(0.0, 0.0), t=0.0)
-    assert step_with(controller, ahead, position=(0.0, 17.0), t=1.5).chosen.direction == pytest.approx(-0.5)
-    # within 5 deg of east: the turn is over, the network's road ahead (0.0) is within the hold
-    assert step_with(controller, ahead, yaw=0.05, position=(13.0, 20.0), t=3.2).chosen.direction == (
-        pytest.approx(0.0, abs=1e-3))
+    controller = turned_east(config)
     span = math.radians(10) / (math.pi / 2)
     # a road 25 deg to the right of east: steered at most 10 deg from east
-    right = Mixture(np.array([1.0, 0.0, 0.0]), np.array([-25 / 90, -0.9, 0.9]))
-    assert step_with(controller, right, yaw=0.0, position=(20.0, 20.0), t=4.0).chosen.direction == (
+    assert step_with(controller, RIGHT_25, yaw=0.0, position=(20.0, 20.0), t=4.0).chosen.direction == (
         pytest.approx(-span))
     # two roads, heading 0.2 rad right of east: the one nearer east (0.2, not the straightest 0.0)
-    two = Mixture(np.array([0.5, 0.5, 0.0]), np.array([0.0, 0.2, -0.9]))
-    cands = sorted(c.direction for c in candidates(two, config.candidate_threshold, config.grid_points))
+    cands = sorted(c.direction for c in candidates(TWO_NEAR, config.candidate_threshold, config.grid_points))
     assert len(cands) == 2
-    out = step_with(controller, two, yaw=-0.2, position=(30.0, 20.0), t=5.0)
+    out = step_with(controller, TWO_NEAR, yaw=-0.2, position=(30.0, 20.0), t=5.0)
     assert out.chosen.direction == pytest.approx(cands[1])
     # 6 s after the turn ended (3.2 s): the straightest again
-    out = step_with(controller, two, yaw=-0.2, position=(60.0, 20.0), t=9.3)
+    out = step_with(controller, TWO_NEAR, yaw=-0.2, position=(60.0, 20.0), t=9.3)
     assert out.chosen.direction == pytest.approx(cands[0])
     # without a hold the network's road right away
-    plain = patrolling(ControllerConfig(turn_hold_s=0.0))
-    plain.handle(Instruction(yaw_rad=0.0, point_m=(1.0, 20.0)))
-    step_with(plain, ahead, position=(0.0, 17.0), t=1.5)
-    step_with(plain, ahead, yaw=0.05, position=(13.0, 20.0), t=3.2)
-    assert step_with(plain, right, yaw=0.0, position=(20.0, 20.0), t=4.0).chosen.direction == (
+    plain = turned_east(ControllerConfig(turn_hold_s=0.0))
+    assert step_with(plain, RIGHT_25, yaw=0.0, position=(20.0, 20.0), t=4.0).chosen.direction == (
         pytest.approx(-25 / 90, abs=0.02))
 
 
 def test_a_plain_left_or_right_turn_holds_no_heading():
     """A map "right" (turn_rad) is only ~90 deg: the branch may lie at 60 deg, so nothing is held."""
-    config = ControllerConfig(turn_hold_s=6.0)
-    ahead = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.0, -0.5, 0.5]))
-    right = Mixture(np.array([1.0, 0.0, 0.0]), np.array([-25 / 90, -0.9, 0.9]))
-    controller = patrolling(config)
-    controller.handle(Instruction(turn_rad=-math.pi / 2, point_m=(1.0, 20.0)))
-    step_with(controller, ahead, position=(0.0, 0.0), t=0.0)
-    assert step_with(controller, ahead, position=(0.0, 17.0), t=1.5).chosen.direction == pytest.approx(-0.5)
-    step_with(controller, ahead, yaw=0.05, position=(13.0, 20.0), t=3.2)
-    assert step_with(controller, right, yaw=0.0, position=(20.0, 20.0), t=4.0).chosen.direction == (
+    controller = turned_east(ControllerConfig(turn_hold_s=6.0),
+                             Instruction(turn_rad=-math.pi / 2, point_m=(1.0, 20.0)))
+    assert step_with(controller, RIGHT_25, yaw=0.0, position=(20.0, 20.0), t=4.0).chosen.direction == (
         pytest.approx(-25 / 90, abs=0.02))
 
 
 def test_another_instruction_ends_the_hold():
     config = ControllerConfig(turn_hold_s=6.0)
-    ahead = Mixture(np.array([1.0, 0.0, 0.0]), np.array([0.0, -0.5, 0.5]))
-
-    def turned_east():
-        controller = patrolling(config)
-        controller.handle(Instruction(yaw_rad=0.0, point_m=(1.0, 20.0)))
-        step_with(controller, ahead, position=(0.0, 0.0), t=0.0)
-        step_with(controller, ahead, position=(0.0, 17.0), t=1.5)
-        step_with(controller, ahead, yaw=0.05, position=(13.0, 20.0), t=3.2)
-        return controller
-
-    held = turned_east()  # an X ahead, held east: straight on
+    held = turned_east(config)  # an X ahead, held east: straight on
     assert step_with(held, CROSS, yaw=0.0, position=(20.0, 20.0), t=4.0).chosen.direction == (
         pytest.approx(0.0, abs=1e-3))
-    told = turned_east()
+    told = turned_east(config)
     told.handle(Button.LEFT)
     assert step_with(told, CROSS, yaw=0.0, position=(20.0, 20.0), t=4.0).chosen.direction == (
         pytest.approx(0.899, abs=1e-3))
-    # the next map instruction's zone (42 m on) does not end it: its turn waits for its point
-    two = Mixture(np.array([0.5, 0.5, 0.0]), np.array([0.0, 0.2, -0.9]))  # heading 0.2 rad right of east
-    nearer_east = max(c.direction for c in candidates(two, config.candidate_threshold, config.grid_points))
-    zoned = turned_east()
+    # the next map instruction's zone (25 m on) does not end it: its turn waits for its point
+    nearer_east = max(c.direction for c in candidates(TWO_NEAR, config.candidate_threshold, config.grid_points))
+    zoned = turned_east(config)
     zoned.handle(Instruction(yaw_rad=math.pi / 2, point_m=(55.0, 20.0)))
-    out = step_with(zoned, two, yaw=-0.2, position=(30.0, 20.0), t=4.0)
+    out = step_with(zoned, TWO_NEAR, yaw=-0.2, position=(30.0, 20.0), t=4.0)
     assert out.instruction_id == 2 and out.chosen.direction == pytest.approx(nearer_east)
