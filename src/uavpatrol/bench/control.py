@@ -1,8 +1,8 @@
 """``uavpatrol bench control``: one control step, camera frame in, command out, network included.
 
 Each timed step is what the patrol runner does every 100 ms: the policy's prediction for a
-400x225 simulator frame (flight view cut, preprocessing, ONNX Runtime, decoding), then the
-controller's decision (candidates, instructions, safety). The model is the one given, else
+400x225 simulator frame (flight view cut, preprocessing, ONNX Runtime, decoding, the
+road-edge refinement of :mod:`uavpatrol.models.road_edges`), then the controller's decision (candidates, instructions, safety). The model is the one given, else
 the shipped model if present, else UAVPatrolNet at the paper's size with random weights
 (latency does not depend on the weights). Frames come from the simulator env over world 0
 with an X-intersection instruction active, so the instruction path is timed too.
@@ -43,6 +43,7 @@ def run(args):
     from uavpatrol.models import registry
     from uavpatrol.models.onnx_export import export_onnx
     from uavpatrol.models.predictor import Predictor
+    from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, refine_prediction
     from uavpatrol.sim.env import EnvConfig, PatrolEnv
     from uavpatrol.sim.world import load_world
 
@@ -64,29 +65,36 @@ def run(args):
         controller = PatrolController(ControllerConfig())
         controller.handle("start")
         controller.handle(Button.LEFT)
-        steps, total, control = args.control_steps, [], []
+        steps, total, control, edges = args.control_steps, [], [], []
         for i in range(steps + 20):
             now = 0.1 * i
             telemetry = Telemetry(now, (info["pose"]["x_m"], info["pose"]["y_m"]), 0.01 * i)
+            frame = frames[i % len(frames)]
             tic = time.perf_counter()
-            prediction = predictor.predict_frames([frames[i % len(frames)]])[0]
+            prediction = predictor.predict_frames([frame])[0]
+            net = time.perf_counter()
+            prediction = refine_prediction(frame, prediction, DEFAULT_EDGE_REFINEMENT)
             mid = time.perf_counter()
             controller.step(telemetry, prediction, now)
             toc = time.perf_counter()
             if i >= 20:  # warm-up
                 total.append((toc - tic) * 1e3)
+                edges.append((mid - net) * 1e3)
                 control.append((toc - mid) * 1e3)
     p50, p99 = _percentiles(total)
     c50, c99 = _percentiles(control)
+    e50, e99 = _percentiles(edges)
     verdict = "meets" if p99 <= TARGET_P99_MS else "MISSES"
     rows = [
         (f"control step (frame in, command out), {label}", f"p50 {p50:.2f} ms, p99 {p99:.2f} ms",
          f"p99 <= {TARGET_P99_MS:.0f} ms ({verdict}); 100 ms period at 10 Hz"),
+        ("road-edge refinement alone", f"p50 {e50:.3f} ms, p99 {e99:.3f} ms", "part of it"),
         ("controller alone (candidates, instructions, safety)", f"p50 {c50:.3f} ms, p99 {c99:.3f} ms", "part of it"),
     ]
     notes = [f"{steps} steps after 20 warm-up, {args.control_threads} ONNX Runtime thread(s), 400x225 frames "
              f"from the simulator (world 0), a 'left' instruction active",
              f"{math.floor(1e3 / p99)} steps/s sustainable at p99"]
     return BenchResult("control", "Control step latency", rows, notes,
-                       {"p50_ms": round(p50, 3), "p99_ms": round(p99, 3), "controller_p50_ms": round(c50, 4),
+                       {"p50_ms": round(p50, 3), "p99_ms": round(p99, 3), "edge_refinement_p50_ms": round(e50, 4),
+                        "edge_refinement_p99_ms": round(e99, 4), "controller_p50_ms": round(c50, 4),
                         "controller_p99_ms": round(c99, 4), "model": label})

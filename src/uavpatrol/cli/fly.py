@@ -28,6 +28,8 @@ def register(subparsers) -> None:
     p.add_argument("--geo-origin", metavar="LAT,LON",
                    help="WGS84 point of local (0, 0) [deg] (default: the world's origin with --world, else the "
                         "first GPS fix)")
+    p.add_argument("--no-edge-refinement", action="store_true",
+                   help="fly the network's directions as they are, without the road-edge refinement")
     p.add_argument("--altitude", type=float, default=60.0, help="take-off altitude [m] (default 60)")
     p.add_argument("--takeoff-timeout", type=float, default=None, metavar="S",
                    help="longest take-off [s] before fly gives up (default: 30 s + 1 s per metre of altitude)")
@@ -115,7 +117,9 @@ def run(args) -> int:
     origin = _geo_origin(args.geo_origin, world)
     geofence = load_geofence(args.geofence, origin) if args.geofence else None
     controller = safety_limits(ControllerConfig(), args.max_speed, args.max_distance, args.low_battery, geofence)
-    policy = load_policy(args.model, world)
+    from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT
+
+    policy = load_policy(args.model, world, edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT)
     try:
         watchdog = WatchdogConfig(failsafe_after_s=args.failsafe_after, failsafe_action=args.failsafe)
         loop = LoopConfig(duration_s=args.duration)

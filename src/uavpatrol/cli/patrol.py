@@ -30,6 +30,9 @@ def register(subparsers) -> None:
     parser.add_argument("--map-px", type=int, default=1024, help="route.png size [px]; 0 skips it")
     parser.add_argument("--threads", type=int, default=1, help="ONNX Runtime threads (default 1)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--no-edge-refinement", action="store_true",
+                        help="fly the network's directions as they are, without the road-edge refinement "
+                             "(uavpatrol.models.road_edges)")
     parser.set_defaults(handler=run)
 
     bench = subparsers.add_parser(
@@ -45,6 +48,9 @@ def register(subparsers) -> None:
                             "'oracle' is always added")
     bench.add_argument("--out", type=Path, default=Path("runs/patrol-bench"), help="output folder")
     bench.add_argument("--threads", type=int, default=1, help="ONNX Runtime threads (default 1)")
+    bench.add_argument("--edge-refinement", choices=("on", "off", "both"), default="on",
+                       help="the networks with the road-edge refinement (on, default), without it (off), or "
+                            "both, side by side (each network twice: twice the time)")
     bench.set_defaults(handler=run_bench)
 
 
@@ -55,6 +61,7 @@ def _env(args):
 
 
 def run(args: argparse.Namespace) -> int:
+    from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT
     from uavpatrol.patrol.session import patrol_to_folder
     from uavpatrol.sim.world import load_world
 
@@ -62,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
     report = patrol_to_folder(world, args.model, args.out, args.route, args.instructions, args.seed,
                               env_config=_env(args), video=not args.no_video, map_px=args.map_px,
                               threads=args.threads, progress=not args.no_progress,
-                              route_length_m=args.route_length, turns=args.turns)
+                              route_length_m=args.route_length, turns=args.turns,
+                              edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT)
     print(f"direction score {report['direction_score']:.1%}, translation score {report['translation_score']:.1%}, "
           f"{report['distance_m']:.0f} m, completed {report['completed']}, instructions "
           f"{report['instructions_followed']}/{report['instructions_total']}, off road {report['off_road_s']:.1f} s "
@@ -75,7 +83,7 @@ def run_bench(args: argparse.Namespace) -> int:
     from uavpatrol.patrol.bench import parse_models, patrol_bench
 
     table = patrol_bench(parse_models(args.models), args.worlds, args.first_seed, args.out, threads=args.threads,
-                         tuning=args.tuning)
+                         tuning=args.tuning, edge_refinement=args.edge_refinement)
     print(table)
     print(f"written to {args.out}")
     return 0

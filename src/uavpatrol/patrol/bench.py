@@ -2,13 +2,16 @@
 
 For each world seed (from 1000: never used in training) a 1 km route with 3 junction
 instructions is generated once, and every policy (the models given, plus the oracle on
-simulator truth) flies it at 60 m with GPS noise on, through the same controller. Writes
+simulator truth) flies it at 60 m with GPS noise on, through the same controller; the
+networks with the road-edge refinement of :mod:`uavpatrol.models.road_edges` unless
+``--edge-refinement off`` (``both``: a second row per network without it). Writes
 ``OUT/runs/<world>/<policy>.json`` (each patrol's report), ``OUT/table.md`` and
 ``OUT/table.json``.
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +19,7 @@ import numpy as np
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_write_json, atomic_write_text
+from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
 from uavpatrol.patrol.session import ORACLE, fly, load_policy, load_route
 from uavpatrol.sim.env import EnvConfig
 
@@ -75,8 +79,39 @@ def table_markdown(summary: dict[str, dict], worlds: list[int]) -> str:
     return "\n".join(lines)
 
 
+NETWORK_ONLY_SUFFIX = " (network only)"
+EDGE_REFINEMENT_MODES = ("on", "off", "both")
+
+
+def policy_variants(models: dict[str, str], edge_refinement: str) -> dict[str, tuple[str, EdgeRefinementConfig | None]]:
+    """Table row name -> (model spec, road-edge refinement or None) for ``--edge-refinement``.
+
+    ``on``: every model with the refinement (:mod:`uavpatrol.models.road_edges`); ``off``:
+    the networks alone; ``both``: each model twice, the second row named
+    ``NAME (network only)``. The oracle needs no refinement and is flown once.
+    """
+    if edge_refinement not in EDGE_REFINEMENT_MODES:
+        raise UserError(f"--edge-refinement must be one of {', '.join(EDGE_REFINEMENT_MODES)}, "
+                        f"got {edge_refinement!r}")
+    variants = {}
+    for name, spec in models.items():
+        if spec == ORACLE:
+            variants[name] = (spec, None)
+            continue
+        if edge_refinement in ("on", "both"):
+            variants[name] = (spec, DEFAULT_EDGE_REFINEMENT)
+        if edge_refinement in ("off", "both"):
+            variants[name + (NETWORK_ONLY_SUFFIX if edge_refinement == "both" else "")] = (spec, None)
+    return variants
+
+
+def file_stem(name: str) -> str:
+    """A row name as a file name: ``uavpatrolnet (network only)`` -> ``uavpatrolnet-network-only``."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "-", name).strip("-") or "policy"
+
+
 def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path, threads: int | None = None,
-                 progress: bool = True, tuning: bool = False) -> str:
+                 progress: bool = True, tuning: bool = False, edge_refinement: str = "on") -> str:
     """Fly every model on every world; returns the markdown table (also written to ``out``).
 
     Seeds from :data:`HELD_OUT_FIRST_SEED` up are held out for evaluation; ``tuning``
@@ -92,28 +127,29 @@ def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path
     if not tuning and first_seed < HELD_OUT_FIRST_SEED:
         raise UserError(f"world seeds below {HELD_OUT_FIRST_SEED} are for training and tuning; use "
                         f"--first-seed >= {HELD_OUT_FIRST_SEED}, or --tuning to fly tuning worlds")
+    variants = policy_variants(models, edge_refinement)
     out = Path(out)
     seeds = list(range(first_seed, first_seed + worlds))
-    reports: dict[str, list[dict]] = {name: [] for name in models}
+    reports: dict[str, list[dict]] = {name: [] for name in variants}
     controller_config, env_config = ControllerConfig(), EnvConfig()
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(seeds) * len(models), unit="patrol", desc="patrol-bench")
+        bar = tqdm(total=len(seeds) * len(variants), unit="patrol", desc="patrol-bench")
     for seed in seeds:
         world = load_world(seed)
         route = load_route("auto", world, seed)
-        for name, spec in models.items():
-            policy = load_policy(spec, world, threads)
+        for name, (spec, edges) in variants.items():
+            policy = load_policy(spec, world, threads, edges)
             try:
                 report = fly(world, policy, route, list(route.instructions), [], controller_config, env_config,
                              seed).report
             except (RuntimeError, ValueError) as exc:
                 report = {"error": f"{type(exc).__name__}: {exc}"}
-            report["model"] = {"name": name, "spec": spec}
+            report["model"] = {"name": name, "spec": spec, "edge_refinement": None if edges is None else edges.to_dict()}
             reports[name].append(report)
-            atomic_write_json(out / "runs" / world.name / f"{name}.json", report)
+            atomic_write_json(out / "runs" / world.name / f"{file_stem(name)}.json", report)
             if bar is not None:
                 bar.update(1)
     if bar is not None:
@@ -121,7 +157,8 @@ def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path
     summary = {name: summarise(r) for name, r in reports.items()}
     table = table_markdown(summary, seeds)
     atomic_write_text(out / "table.md", table + "\n")
-    atomic_write_json(out / "table.json", {"worlds": seeds, "models": models, "summary": summary,
+    atomic_write_json(out / "table.json", {"worlds": seeds, "models": models, "edge_refinement": edge_refinement,
+                                           "summary": summary,
                                            "paper": [{"name": n, "direction_score": d, "translation_score": t}
                                                      for n, d, t in PAPER_ROWS]})
     return table

@@ -32,6 +32,7 @@ from uavpatrol.control.oracle import OraclePolicy
 from uavpatrol.control.state_machine import PatrolEvent, PatrolState
 from uavpatrol.geometry.camera import CameraPose
 from uavpatrol.models.decode import Prediction
+from uavpatrol.models.road_edges import EdgeRefinementConfig, refine_prediction
 from uavpatrol.patrol.route import Route, RouteProgress
 from uavpatrol.patrol.scores import frame_scores
 from uavpatrol.sim.env import PatrolEnv, StartPose
@@ -45,14 +46,18 @@ class PatrolPolicy(Protocol):
 
 
 class ModelPolicy:
-    """A trained network (:class:`uavpatrol.models.predictor.Predictor`); it sees only the frame."""
+    """A trained network (:class:`uavpatrol.models.predictor.Predictor`); it sees only the
+    frame. ``edges``: the road-edge refinement of its near-straight directions
+    (:mod:`uavpatrol.models.road_edges`), None for the network's own."""
 
-    def __init__(self, predictor, name: str | None = None):
+    def __init__(self, predictor, name: str | None = None, edges: EdgeRefinementConfig | None = None):
         self.predictor = predictor
         self.name = name or predictor.model_name
+        self.edges = edges
 
     def predict(self, frame_bgr: np.ndarray, pose: CameraPose) -> Prediction:
-        return self.predictor.predict_frames([frame_bgr])[0]
+        prediction = self.predictor.predict_frames([frame_bgr])[0]
+        return prediction if self.edges is None else refine_prediction(frame_bgr, prediction, self.edges)
 
 
 class TruthPolicy:

@@ -16,6 +16,7 @@ from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.oracle import OraclePolicy
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_output_dir
+from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
 from uavpatrol.patrol.report import OverlayVideo, draw_route, write_outputs
 from uavpatrol.patrol.route import Route, generate_route
 from uavpatrol.control.instruction_file import parse_instruction_entries
@@ -26,14 +27,16 @@ from uavpatrol.sim.map_render import render_map
 ORACLE = "oracle"
 
 
-def load_policy(spec: str, world, threads: int | None = None):
-    """``oracle`` or a model (RUN folder, .pt, .onnx); UserError naming a missing or bad file."""
+def load_policy(spec: str, world, threads: int | None = None,
+                edges: EdgeRefinementConfig | None = DEFAULT_EDGE_REFINEMENT):
+    """``oracle`` or a model (RUN folder, .pt, .onnx) with the road-edge refinement
+    ``edges`` (None: the network alone); UserError naming a missing or bad file."""
     if spec == ORACLE:
         return TruthPolicy(OraclePolicy(world.roads))
     from uavpatrol.models.predictor import Predictor
 
     predictor = Predictor.load(spec, intra_op_threads=threads)
-    return ModelPolicy(predictor)
+    return ModelPolicy(predictor, edges=edges)
 
 
 def _read_json(path: Path, what: str):
@@ -87,12 +90,12 @@ def patrol_to_folder(world, policy_spec: str, out: Path, route_spec: str = "auto
                      seed: int | None = None, controller_config: ControllerConfig | None = None,
                      env_config: EnvConfig | None = None, video: bool = True, map_px: int = 1024,
                      threads: int | None = None, progress: bool = True, route_length_m: float = 1000.0,
-                     turns: int = 3) -> dict:
+                     turns: int = 3, edges: EdgeRefinementConfig | None = DEFAULT_EDGE_REFINEMENT) -> dict:
     """Fly one patrol and write its folder; returns the report."""
     seed = (world.seed or 0) if seed is None else seed
     controller_config = controller_config or ControllerConfig()
     env_config = env_config or EnvConfig()
-    policy = load_policy(policy_spec, world, threads)
+    policy = load_policy(policy_spec, world, threads, edges)
     route = load_route(route_spec, world, seed, route_length_m, turns)
     map_instructions, timed = load_instructions(instructions, route)
     bar = None

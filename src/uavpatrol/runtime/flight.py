@@ -26,6 +26,7 @@ from uavpatrol.control.state_machine import PatrolEvent
 from uavpatrol.errors import UserError
 from uavpatrol.link.base import DroneLink, LinkError
 from uavpatrol.link.geo import GeoOrigin
+from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
 from uavpatrol.runtime.bus import MessageBus
 from uavpatrol.runtime.flightlog import FlightLogWriter
 from uavpatrol.runtime.loop import LoopConfig, RuntimeLoop, operator_stop
@@ -68,9 +69,11 @@ def open_link(spec: str, video_url: str | None = None, dji_telemetry_port: int =
     raise UserError(f"--link {spec!r} not understood; use one of {LINK_FORMS}")
 
 
-def load_policy(model: str, world=None, intra_op_threads: int | None = None):
+def load_policy(model: str, world=None, intra_op_threads: int | None = None,
+                edges: EdgeRefinementConfig | None = DEFAULT_EDGE_REFINEMENT):
     """``oracle`` (:mod:`uavpatrol.control.oracle`'s perception at the reported pose; needs
-    ``world``) or a model file (``intra_op_threads``: ONNX Runtime's, None = its default)."""
+    ``world``) or a model file (``intra_op_threads``: ONNX Runtime's, None = its default)
+    with the road-edge refinement ``edges`` (None: the network alone)."""
     from uavpatrol.runtime.policy import ModelPolicy, TelemetryOraclePolicy
 
     if model == "oracle":
@@ -81,7 +84,7 @@ def load_policy(model: str, world=None, intra_op_threads: int | None = None):
         return TelemetryOraclePolicy(OraclePolicy(world.roads))
     from uavpatrol.models.predictor import Predictor
 
-    return ModelPolicy(Predictor.load(model, intra_op_threads=intra_op_threads))
+    return ModelPolicy(Predictor.load(model, intra_op_threads=intra_op_threads), edges=edges)
 
 
 def load_instructions(path) -> tuple[list[Instruction], list[TimedInput]]:

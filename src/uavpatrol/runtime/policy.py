@@ -1,7 +1,8 @@
 """Policies: what turns a camera frame (and the drone's telemetry) into a prediction.
 
 - :class:`ModelPolicy`: a trained network through :class:`uavpatrol.models.predictor.Predictor`
-  (a RUN folder, a ``.pt`` checkpoint or an ``.onnx`` file); it looks only at the image.
+  (a RUN folder, a ``.pt`` checkpoint or an ``.onnx`` file), by default with the road-edge
+  refinement of :mod:`uavpatrol.models.road_edges`; it looks only at the image.
 - :class:`TelemetryOraclePolicy`: perfect road perception for the simulator
   (:mod:`uavpatrol.control.oracle`, from the world's road map) at the pose the drone
   REPORTS in its telemetry, so it flies over any link. It needs no model and is the
@@ -18,6 +19,7 @@ from typing import Protocol
 import numpy as np
 
 from uavpatrol.models.decode import Prediction
+from uavpatrol.models.road_edges import EdgeRefinementConfig, refine_prediction
 from uavpatrol.runtime.messages import Telemetry
 
 
@@ -27,13 +29,17 @@ class Policy(Protocol):
 
 
 class ModelPolicy:
-    """A trained model; ``predictor`` is a :class:`uavpatrol.models.predictor.Predictor`."""
+    """A trained model; ``predictor`` is a :class:`uavpatrol.models.predictor.Predictor`;
+    ``edges`` the road-edge refinement of its near-straight directions
+    (:mod:`uavpatrol.models.road_edges`), None for the network's own."""
 
-    def __init__(self, predictor):
+    def __init__(self, predictor, edges: EdgeRefinementConfig | None = None):
         self.predictor = predictor
+        self.edges = edges
 
     def predict(self, image_bgr: np.ndarray, telemetry: Telemetry | None) -> Prediction:
-        return self.predictor.predict_frames([image_bgr])[0]
+        prediction = self.predictor.predict_frames([image_bgr])[0]
+        return prediction if self.edges is None else refine_prediction(image_bgr, prediction, self.edges)
 
 
 class TelemetryOraclePolicy:
