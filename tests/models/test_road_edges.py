@@ -80,6 +80,10 @@ def test_only_near_straight_components_move():
     assert refined.mixture.means[1:].tolist() == [0.6, -0.6]
     assert refined.mixture.weights.tolist() == [0.6, 0.3, 0.1]
     assert refined.mixture.sigma == 0.05 and refined.translation == -0.25
+    # Without a translation output (DroNet) nothing corrects the offset the refinement
+    # takes out of the direction, so such a prediction is left alone.
+    no_translation = Prediction(prediction.mixture, None)
+    assert refine_prediction(image, no_translation, CONFIG) is no_translation
 
 
 def straight_spot(roads):
@@ -131,3 +135,27 @@ def test_bad_config_and_bad_frames_are_refused():
         EdgeRefinementConfig(min_peak_ratio=0.5)
     with pytest.raises(ValueError, match="image"):
         edge_orientation_histogram(np.zeros((1, 5, 3), np.uint8), CONFIG)
+
+
+def test_the_patrol_policy_refines_the_shipped_network_on_a_straight_road():
+    """The shipped network through the patrol's ModelPolicy, with and without the refinement,
+    on world 7 flown 5 deg off a straight road's heading."""
+    from uavpatrol.cli.predict import DEFAULT_MODEL
+    from uavpatrol.models.predictor import Predictor
+    from uavpatrol.patrol.runner import ModelPolicy
+    from uavpatrol.sim.render import render_frame
+    from uavpatrol.sim.world import load_world
+
+    world = load_world(7)
+    centre, heading = straight_spot(world.roads)
+    pose = CameraPose(float(centre[0]), float(centre[1]), 60.0, heading - math.radians(5.0))
+    frame = render_frame(world, CameraIntrinsics.from_hfov(400, 225, 70.0), pose)
+    predictor = Predictor.load(DEFAULT_MODEL, intra_op_threads=1)
+    raw = ModelPolicy(predictor, edges=None).predict(frame, pose)
+    refined = ModelPolicy(predictor, edges=CONFIG).predict(frame, pose)
+    truth = 5.0 / 90.0
+    near = np.abs(raw.mixture.means) <= CONFIG.max_direction
+    assert near.any()
+    assert np.all(np.abs(refined.mixture.means[near] - truth) < 1.0 / 90.0)
+    assert refined.mixture.means[~near].tolist() == raw.mixture.means[~near].tolist()
+    assert refined.translation == raw.translation

@@ -38,3 +38,19 @@ def test_held_out_and_tuning_worlds_are_kept_apart(tmp_path):
     s = summarise([report(0.9, 0.8, True, 3)])
     assert "2 tuning worlds (seeds 900-901)" in table_markdown({"x": s}, [900, 901])
     assert "2 held-out worlds (seeds 1000-1001)" in table_markdown({"x": s}, [1000, 1001])
+
+
+def test_edge_refinement_variants_name_the_rows():
+    from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT
+    from uavpatrol.patrol.bench import file_stem, policy_variants
+
+    models = parse_models(["uavpatrolnet=a.onnx"])
+    assert policy_variants(models, "on") == {"uavpatrolnet": ("a.onnx", DEFAULT_EDGE_REFINEMENT),
+                                             "oracle": ("oracle", None)}
+    assert policy_variants(models, "off") == {"uavpatrolnet": ("a.onnx", None), "oracle": ("oracle", None)}
+    both = policy_variants(models, "both")
+    assert list(both) == ["uavpatrolnet", "uavpatrolnet (network only)", "oracle"]
+    assert both["uavpatrolnet (network only)"] == ("a.onnx", None)
+    assert file_stem("uavpatrolnet (network only)") == "uavpatrolnet-network-only"
+    with pytest.raises(UserError, match="on, off, both"):
+        policy_variants(models, "sometimes")

@@ -16,7 +16,7 @@ positive = left of image-up). :func:`refine_prediction` moves each mixture compo
 that points nearly straight ahead (``|mean| <= max_direction``) onto the highest peak
 within ``gate_rad`` of it, when that peak stands out (``peak / mean >= min_peak_ratio``);
 the component's weight, the other components and the translation stay as the network
-gave them. Bends, turns and junction branches (the larger directions) are the network's
+gave them, and a model without a translation output (DroNet) is not refined at all. Bends, turns and junction branches (the larger directions) are the network's
 alone: pulled towards the road under the drone, a bend that the network sees ahead would
 be taken late.
 """
@@ -164,9 +164,15 @@ def refine_direction(hist: np.ndarray, direction: float, config: EdgeRefinementC
 
 
 def refine_prediction(frame_bgr: np.ndarray, prediction: Prediction, config: EdgeRefinementConfig) -> Prediction:
-    """``prediction`` with its near-straight components moved onto the frame's road edges."""
+    """``prediction`` with its near-straight components moved onto the frame's road edges.
+
+    A prediction without a translation (DroNet) is returned as it is: the refinement aligns
+    the heading with the road but takes out the network's slight pull towards the road's
+    centre, and without a sideways command nothing else brings the drone back (DroNet on
+    tuning worlds 900-939: 18 of 40 routes completed without, 15 with the refinement).
+    """
     means = np.asarray(prediction.mixture.means, np.float64)
-    if not np.any(np.abs(means) <= config.max_direction):
+    if prediction.translation is None or not np.any(np.abs(means) <= config.max_direction):
         return prediction
     hist = edge_orientation_histogram(frame_bgr, config)
     refined = means.copy()
