@@ -2,7 +2,8 @@
 
 Each timed step is what the patrol runner does every 100 ms: the policy's prediction for a
 400x225 simulator frame (flight view cut, preprocessing, ONNX Runtime, decoding, the
-road-edge refinement of :mod:`uavpatrol.models.road_edges`), then the controller's decision (candidates, instructions, safety). The model is the one given, else
+road-edge refinement of :mod:`uavpatrol.models.road_edges`), then the controller's
+decision (candidates, instructions, safety). The model is the one given, else
 the shipped model if present, else UAVPatrolNet at the paper's size with random weights
 (latency does not depend on the weights). Frames come from the simulator env over world 0
 with an X-intersection instruction active, so the instruction path is timed too.

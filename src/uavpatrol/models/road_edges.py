@@ -6,7 +6,7 @@ road's heading and the error varies slowly, frame to frame (tuning worlds 900-90
 3.9 deg, median 3.0 deg), so the drone wanders across the road and no short filter
 removes it. The edges of a road (kerbs, verges, lane and centre marks) run along it;
 near the image centre their orientation histogram has a sharp peak at the road's
-heading (same frames: median 1.5 deg).
+heading (same frames, refined: median 1.1 deg, mean 2.4 deg).
 
 How: :func:`edge_orientation_histogram` bins every pixel's edge orientation (the
 gradient's normal, modulo 180 deg), weighted by the gradient magnitude and a Gaussian
@@ -16,9 +16,10 @@ positive = left of image-up). :func:`refine_prediction` moves each mixture compo
 that points nearly straight ahead (``|mean| <= max_direction``) onto the highest peak
 within ``gate_rad`` of it, when that peak stands out (``peak / mean >= min_peak_ratio``);
 the component's weight, the other components and the translation stay as the network
-gave them, and a model without a translation output (DroNet) is not refined at all. Bends, turns and junction branches (the larger directions) are the network's
-alone: pulled towards the road under the drone, a bend that the network sees ahead would
-be taken late.
+gave them, and a model without a translation output (DroNet) is not refined at all.
+Bends, turns and junction branches (the larger directions) are the network's alone:
+pulled towards the road under the drone, a bend that the network sees ahead would be
+taken late.
 """
 
 from __future__ import annotations
@@ -106,7 +107,7 @@ def edge_orientation_histogram(frame_bgr: np.ndarray, config: EdgeRefinementConf
     if config.blur_sigma_px > 0:
         grey = cv2.GaussianBlur(grey, (0, 0), config.blur_sigma_px)
     # Scharr rather than 3x3 Sobel: Sobel's orientations lean towards the pixel axes (a
-    # road at 20 deg read as 18.1 deg at this size), Scharr's within 0.5 deg.
+    # road at 20 deg read as ~18 deg at this size), Scharr's within 0.5 deg.
     gx = cv2.Scharr(grey, cv2.CV_32F, 1, 0)
     gy = cv2.Scharr(grey, cv2.CV_32F, 0, 1)
     height, width = grey.shape
