@@ -1,8 +1,9 @@
 """Policies: what turns a camera frame (and the drone's telemetry) into a prediction.
 
 - :class:`ModelPolicy`: a trained network through :class:`uavpatrol.models.predictor.Predictor`
-  (a RUN folder, a ``.pt`` checkpoint or an ``.onnx`` file), by default with the road-edge
-  refinement of :mod:`uavpatrol.models.road_edges`; it looks only at the image.
+  (a RUN folder, a ``.pt`` checkpoint or an ``.onnx`` file), with the road-edge refinement
+  of :mod:`uavpatrol.models.road_edges` when given one (``runtime.flight.load_policy``
+  gives it unless ``--no-edge-refinement``); it looks only at the image.
 - :class:`TelemetryOraclePolicy`: perfect road perception for the simulator
   (:mod:`uavpatrol.control.oracle`, from the world's road map) at the pose the drone
   REPORTS in its telemetry, so it flies over any link. It needs no model and is the
