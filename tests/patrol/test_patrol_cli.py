@@ -55,6 +55,24 @@ def test_patrol_writes_every_output(world_file, tmp_path, capsys):
     assert sorted(p.name for p in again.iterdir()) == ["report.json", "route.json", "track.csv"]
 
 
+def test_the_shipped_network_flies_with_and_without_the_edge_refinement(world_file, tmp_path):
+    from uavpatrol.cli.predict import DEFAULT_MODEL
+    from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT
+
+    reports = {}
+    for flag in ([], ["--no-edge-refinement"]):
+        out = tmp_path / ("raw" if flag else "refined")
+        assert main(["patrol", "--world", str(world_file), "--model", str(DEFAULT_MODEL), "--route-length", "300",
+                     "--turns", "1", "--seed", "5", "--map-px", "0", "--no-video", "--out", str(out),
+                     "--no-progress", *flag]) == 0
+        reports["raw" if flag else "refined"] = json.loads((out / "report.json").read_text())
+    assert reports["refined"]["model"]["edge_refinement"] == DEFAULT_EDGE_REFINEMENT.to_dict()
+    assert reports["raw"]["model"]["edge_refinement"] is None
+    # Same world, route and seed: only the refinement differs, and it changes the flight.
+    assert reports["refined"]["frames"] > 100 and reports["raw"]["frames"] > 100
+    assert reports["refined"]["direction_score"] != reports["raw"]["direction_score"]
+
+
 @pytest.mark.parametrize("extra,message", [
     (["--model", "no/such/model.onnx"], "model no/such/model.onnx does not exist"),
     (["--model", "oracle", "--route", "missing.json"], "route file missing.json does not exist"),

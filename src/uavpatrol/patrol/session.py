@@ -123,8 +123,10 @@ def patrol_to_folder(world, policy_spec: str, out: Path, route_spec: str = "auto
                 bar.close()
         if sink is not None:
             sink.close()
+        used = getattr(policy, "edges", None)
         result.report["model"] = {"spec": policy_spec, "source": getattr(getattr(policy, "predictor", None),
-                                                                         "source", policy_spec)}
+                                                                         "source", policy_spec),
+                                  "edge_refinement": None if used is None else used.to_dict()}
         picture = None
         if map_px > 0:
             image, transform = render_map(world, max_size_px=map_px)
