@@ -348,6 +348,24 @@ def test_after_an_instructed_turn_its_heading_is_held_for_a_while():
         pytest.approx(-25 / 90, abs=0.02))
 
 
+def test_a_held_turn_flies_back_onto_the_instructed_line():
+    """The line through the instruction's point (1, 20) east: the GPS fix 2 m north of it
+    (left, facing east) adds 0.3 m/s per m x 2 m = 0.6 m/s to the right; a fix 12 m south
+    adds 3.6 m/s left, clipped to the 3 m/s limit; none once the hold is over."""
+    fast = dict(max_lateral_accel_mps2=50.0, max_yaw_accel_rps2=50.0, max_forward_accel_mps2=50.0)
+    config = ControllerConfig(turn_hold_s=6.0, turn_hold_line_gain_mps_per_m=0.3, **fast)
+    controller = turned_east(config)
+    assert step_with(controller, AHEAD, yaw=0.0, position=(20.0, 22.0), t=4.0).command.right_mps == (
+        pytest.approx(0.6))
+    assert step_with(controller, AHEAD, yaw=0.0, position=(25.0, 8.0), t=4.1).command.right_mps == (
+        pytest.approx(-3.0))
+    assert step_with(controller, AHEAD, yaw=0.0, position=(60.0, 22.0), t=9.3).command.right_mps == (
+        pytest.approx(0.0))
+    # without the gain only the network's translation (0 here)
+    off = turned_east(ControllerConfig(turn_hold_s=6.0, turn_hold_line_gain_mps_per_m=0.0, **fast))
+    assert step_with(off, AHEAD, yaw=0.0, position=(20.0, 22.0), t=4.0).command.right_mps == pytest.approx(0.0)
+
+
 def test_a_plain_left_or_right_turn_holds_no_heading():
     """A map "right" (turn_rad) is only ~90 deg: the branch may lie at 60 deg, so nothing is held."""
     controller = turned_east(ControllerConfig(turn_hold_s=6.0),

@@ -141,6 +141,15 @@ class ControllerConfig:
     turn_hold_rad: float = math.radians(10)
     """Largest angle [rad] the drone is steered away from the held heading (15 deg at 6 s:
     31 of 40 on worlds 900-939, against 32 at 10 deg)."""
+    turn_hold_line_gain_mps_per_m: float = 0.2
+    """While a turn's heading is held (``turn_hold_s``), sideways speed [m/s] per metre the
+    instructed line (through the map instruction's point along its heading) lies aside
+    of the (noisy, GPS) position, added to the network's translation command (0: none).
+    Held at the edge of ``turn_hold_rad`` by a network that read the neighbouring branch
+    as its road (~35 deg away), the drone flew 10 deg off the instructed road and left it
+    sideways; the user's point and heading say where the new road runs. Tuning worlds
+    900-979: routes completed 60 of 80 without, 64 at 0.2, 63 at 0.3 (900-939: 32 -> 35);
+    the oracle 80 of 80 either way."""
     turn_commit_direction: float = 0.5
     """Largest normalised direction (0.5 = 45 deg) steered while committed to a turn."""
     junction_min_frames: int = 3
@@ -180,6 +189,7 @@ class ControllerConfig:
         check("turn_speed_mps", 0 < self.turn_speed_mps <= self.max_forward_mps, "in (0, max_forward_mps]")
         check("turn_hold_s", self.turn_hold_s >= 0, ">= 0 s")
         check("turn_hold_rad", 0 < self.turn_hold_rad <= math.pi / 2, "in (0, pi/2] rad")
+        check("turn_hold_line_gain_mps_per_m", 0 <= self.turn_hold_line_gain_mps_per_m <= 10, "in [0, 10] m/s per m")
         check("lateral_gain_mps", self.lateral_gain_mps > 0, "positive")
         check("max_forward_mps", 0 < self.max_forward_mps <= PAPER_MAX_FORWARD_MPS, "in (0, 10] m/s")
         check("max_yaw_rate_rps", 0 < self.max_yaw_rate_rps <= PAPER_MAX_YAW_RATE_RPS, "in (0, pi/2] rad/s")

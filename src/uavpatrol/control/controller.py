@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from uavpatrol.control import safety
 from uavpatrol.control.command import HOLD, Command, Telemetry
 from uavpatrol.control.config import ControllerConfig
-from uavpatrol.control.instructions import Button, Instruction, InstructionQueue, button_command
+from uavpatrol.control.instructions import Button, Instruction, InstructionQueue, button_command, line_right_m
 from uavpatrol.control.state_machine import PatrolEvent, PatrolState, PatrolStateMachine, Transition
 from uavpatrol.geometry.conventions import DIRECTION_FULL_SCALE_RAD, wrap_angle_rad
 from uavpatrol.models.mixture import Candidate, Mixture, candidates
@@ -242,6 +242,9 @@ class PatrolController:
             if not any(abs(c.direction - guidance.desired_direction) <= match for c in cands):
                 factor = cfg.branch_hidden_speed_fraction
         target = patrol_target(chosen, prediction.translation, factor, cfg, turning=self._commit is not None)
+        if self._commit is None and self._hold is not None and cfg.turn_hold_line_gain_mps_per_m > 0:
+            target = Command(target.forward_mps, target.right_mps + self._hold_line_right_mps(telemetry),
+                             target.yaw_rate_rps)
         smoothed = Command(cfg.speed_smoothing * self.previous.forward_mps
                            + (1 - cfg.speed_smoothing) * target.forward_mps,
                            target.right_mps, target.yaw_rate_rps)
@@ -307,6 +310,14 @@ class PatrolController:
         span = self.config.turn_hold_rad / DIRECTION_FULL_SCALE_RAD
         direction = max(offset - span, min(offset + span, best.direction))
         return Candidate(direction=direction, mean_density=best.mean_density, start=best.start, end=best.end)
+
+    def _hold_line_right_mps(self, telemetry: Telemetry) -> float:
+        """Sideways speed [m/s] towards the held instruction's line (its point along its heading)."""
+        instruction = self.instructions.instruction(self._hold[0])
+        if instruction.point_m is None or instruction.yaw_rad is None:
+            return 0.0
+        offset = line_right_m(telemetry, instruction.point_m, instruction.yaw_rad)
+        return self.config.turn_hold_line_gain_mps_per_m * offset
 
     def _return(self, telemetry: Telemetry) -> ControlStep:
         target, distance = safety.return_home_command(telemetry, self.home_m, self.config)

@@ -150,6 +150,17 @@ def point_ahead_m(telemetry: Telemetry, point_m) -> float:
     return (point_m[0] - x) * math.cos(telemetry.yaw_rad) + (point_m[1] - y) * math.sin(telemetry.yaw_rad)
 
 
+def line_right_m(telemetry: Telemetry, point_m, line_yaw_rad: float) -> float:
+    """How far [m] the line through ``point_m`` along ``line_yaw_rad`` lies to the right
+    of ``telemetry``'s position, measured along the drone's right axis (negative: to its left)."""
+    x, y = telemetry.position_m
+    dx, dy = point_m[0] - x, point_m[1] - y
+    ux, uy = math.cos(line_yaw_rad), math.sin(line_yaw_rad)
+    along = dx * ux + dy * uy
+    px, py = dx - along * ux, dy - along * uy  # position -> nearest point of the line
+    return px * math.sin(telemetry.yaw_rad) - py * math.cos(telemetry.yaw_rad)
+
+
 @dataclass
 class _Progress:
     """Book-keeping of one queued instruction."""
