@@ -19,7 +19,7 @@ def at(x, y, yaw, t=0.0):
 
 @pytest.mark.parametrize("telemetry,point,line_yaw,right_m", [
     (at(0.0, 0.0, NORTH), (3.0, 10.0), NORTH, 3.0),       # a line north, 3 m east of a drone facing north
-    (at(0.0, 0.0, NORTH), (-2.0, -40.0), -NORTH, -2.0),   # the same line flown the other way: its side is the drone's
+    (at(0.0, 0.0, NORTH), (-2.0, -40.0), -NORTH, -2.0),   # a line 2 m west, run south: left whichever way it runs
     (at(0.0, 0.0, 0.0), (5.0, -2.0), 0.0, 2.0),           # facing east, the line y = -2 lies 2 m to the right
     (at(0.0, 0.0, NORTH), (0.0, 10.0), 0.0, 0.0),         # crossing the line ahead: beside it by 0 along the right axis
     (at(10.0, 5.0, math.radians(30)), (10.0, 0.0), 0.0, 5.0 * math.cos(math.radians(30))),  # yawed 30 deg off it
