@@ -148,7 +148,7 @@ class ControllerConfig:
     Held at the edge of ``turn_hold_rad`` by a network that read the neighbouring branch
     as its road (~35 deg away), the drone flew 10 deg off the instructed road and left it
     sideways; the user's point and heading say where the new road runs. Tuning worlds
-    900-979: routes completed 60 of 80 without, 64 at 0.2, 63 at 0.3 (900-939: 32 -> 35);
+    900-979: routes completed 60 of 80 without, 64 at 0.2, 63 at 0.3 (900-939 at 0.3: 32 -> 35);
     the oracle 80 of 80 either way."""
     turn_commit_direction: float = 0.5
     """Largest normalised direction (0.5 = 45 deg) steered while committed to a turn."""
