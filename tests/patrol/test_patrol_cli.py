@@ -55,6 +55,26 @@ def test_patrol_writes_every_output(world_file, tmp_path, capsys):
     assert sorted(p.name for p in again.iterdir()) == ["report.json", "route.json", "track.csv"]
 
 
+def test_a_map_point_beside_the_junction_is_warned_about(world_file, tmp_path, capsys):
+    routed = tmp_path / "routed"
+    assert main(["patrol", "--world", str(world_file), "--model", "oracle", "--route-length", "300", "--turns", "1",
+                 "--seed", "5", "--map-px", "0", "--no-video", "--out", str(routed), "--no-progress"]) == 0
+    assert json.loads((routed / "report.json").read_text())["warnings"] == []  # the route's own point: the junction
+    (entry,) = json.loads((routed / "route.json").read_text())["instructions"]
+    x, y = entry["point_m"]
+    entry["point_m"] = [x + 12.0, y + 16.0]
+    instructions = tmp_path / "instructions.json"
+    instructions.write_text(json.dumps([entry]))
+    capsys.readouterr()
+    out = tmp_path / "beside"
+    assert main(["patrol", "--world", str(world_file), "--model", "oracle", "--route", str(routed / "route.json"),
+                 "--instructions", str(instructions), "--seed", "5", "--map-px", "0", "--no-video",
+                 "--out", str(out), "--no-progress"]) == 0
+    (warning,) = json.loads((out / "report.json").read_text())["warnings"]
+    assert "map instruction 1" in warning and "lies 20 m from the nearest junction" in warning
+    assert f"warning: {warning}" in capsys.readouterr().err
+
+
 def test_the_shipped_network_flies_with_and_without_the_edge_refinement(world_file, tmp_path):
     from uavpatrol.cli.predict import DEFAULT_MODEL
     from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT

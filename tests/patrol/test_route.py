@@ -3,7 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from uavpatrol.patrol.route import Route, generate_route
+from uavpatrol.control.instructions import Instruction
+from uavpatrol.patrol.route import Route, generate_route, instruction_placement_warnings
 from uavpatrol.sim.generator import generate_road_network
 
 
@@ -52,3 +53,18 @@ def test_impossible_route_says_so(network):
     with pytest.raises(ValueError, match="no 100000 m route with 3 junction instructions"):
         generate_route(network, 0, length_m=100000.0, attempts=5)
     assert math.isfinite(generate_route(network, 0).start_yaw_rad)
+
+
+def test_map_points_off_every_junction_are_reported(network):
+    node = network.junctions()[0]
+    x, y = (float(v) for v in network.nodes[node])
+    others = np.array([network.nodes[n] for n in network.junctions()[1:]], float)
+    assert np.min(np.linalg.norm(others - (x + 12.0, y + 16.0), axis=1)) > 20.0  # the nearest stays this one
+    instructions = [Instruction(yaw_rad=0.0, point_m=(x + 3.0, y + 4.0)),             # 5 m off: fine
+                    Instruction(yaw_rad=0.0, point_m=(x + 12.0, y + 16.0), label="east at the mill"),  # 20 m off
+                    Instruction(turn_rad=math.pi / 2)]                                  # no point: nothing to check
+    (warning,) = instruction_placement_warnings(instructions, network)
+    assert warning.startswith(f"map instruction 2 (east at the mill) at ({x + 12:.0f}, {y + 16:.0f}) m lies 20 m "
+                              f"from the nearest junction (node {node} at ({x:.0f}, {y:.0f}) m)")
+    assert "place the point on the junction" in warning
+    assert instruction_placement_warnings(instructions, network, max_m=25.0) == []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 
@@ -70,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
                               env_config=_env(args), video=not args.no_video, map_px=args.map_px,
                               threads=args.threads, progress=not args.no_progress,
                               route_length_m=args.route_length, turns=args.turns,
-                              edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT)
+                              edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT,
+                              on_warning=lambda text: print(f"warning: {text}", file=sys.stderr))
     print(f"direction score {report['direction_score']:.1%}, translation score {report['translation_score']:.1%}, "
           f"{report['distance_m']:.0f} m, completed {report['completed']}, instructions "
           f"{report['instructions_followed']}/{report['instructions_total']}, off road {report['off_road_s']:.1f} s "

@@ -44,6 +44,8 @@ DISTINCT_RAD = math.radians(30)
 """A branch is asked for only if it lies this far from every other (directions seen clip at 90 deg)."""
 MIN_RADIUS_M = 25.0
 SAMPLE_M = 2.0
+JUNCTION_PLACEMENT_M = 8.0
+"""A map instruction's point farther than this [m] from every junction is reported."""
 
 
 @dataclass(frozen=True)
@@ -264,3 +266,28 @@ class RouteProgress:
         reached = {j.instruction: bool(self.progress_m >= min(j.arc_m + self.followed_past_m, end))
                    for j in self.route.junctions if j.instruction is not None}
         return [bool(reached.get(i, False)) for i in range(len(self.route.instructions))]
+
+
+def instruction_placement_warnings(instructions, roads: RoadNetwork,
+                                   max_m: float = JUNCTION_PLACEMENT_M) -> list[str]:
+    """A sentence for each map instruction whose point lies more than ``max_m`` from every
+    junction of ``roads``: its turn waits for the point and the drone is then steered onto
+    the line through it, so a point beside the junction flies the drone beside the road."""
+    nodes = roads.junctions()
+    if not nodes:
+        return []
+    where = np.array([roads.nodes[n] for n in nodes], float)
+    warnings = []
+    for number, instruction in enumerate(instructions, start=1):
+        if instruction.point_m is None:
+            continue
+        distances = np.linalg.norm(where - np.asarray(instruction.point_m), axis=1)
+        k = int(np.argmin(distances))
+        if distances[k] > max_m:
+            x, y = instruction.point_m
+            name = f" ({instruction.label})" if instruction.label else ""
+            warnings.append(
+                f"map instruction {number}{name} at ({x:.0f}, {y:.0f}) m lies {distances[k]:.0f} m from the nearest "
+                f"junction (node {nodes[k]} at ({where[k][0]:.0f}, {where[k][1]:.0f}) m); its turn waits for its point "
+                f"and then follows the line through it, so place the point on the junction")
+    return warnings
