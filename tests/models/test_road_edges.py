@@ -84,6 +84,7 @@ def test_only_near_straight_components_move():
     # takes out of the direction, so such a prediction is left alone.
     no_translation = Prediction(prediction.mixture, None)
     assert refine_prediction(image, no_translation, CONFIG) is no_translation
+    assert refine_prediction(image, prediction, None) is prediction  # no config: the network's own
 
 
 def straight_spot(roads):

@@ -164,14 +164,18 @@ def refine_direction(hist: np.ndarray, direction: float, config: EdgeRefinementC
     return float(direction + offset[best] + shift * (2.0 / bins))
 
 
-def refine_prediction(frame_bgr: np.ndarray, prediction: Prediction, config: EdgeRefinementConfig) -> Prediction:
-    """``prediction`` with its near-straight components moved onto the frame's road edges.
+def refine_prediction(frame_bgr: np.ndarray, prediction: Prediction,
+                      config: EdgeRefinementConfig | None) -> Prediction:
+    """``prediction`` with its near-straight components moved onto the frame's road edges
+    (``config`` None: the network's own, unchanged).
 
     A prediction without a translation (DroNet) is returned as it is: the refinement aligns
     the heading with the road but takes out the network's slight pull towards the road's
     centre, and without a sideways command nothing else brings the drone back (DroNet on
     tuning worlds 900-939: 18 of 40 routes completed without, 15 with the refinement).
     """
+    if config is None:
+        return prediction
     means = np.asarray(prediction.mixture.means, np.float64)
     if prediction.translation is None or not np.any(np.abs(means) <= config.max_direction):
         return prediction

@@ -56,8 +56,7 @@ class ModelPolicy:
         self.edges = edges
 
     def predict(self, frame_bgr: np.ndarray, pose: CameraPose) -> Prediction:
-        prediction = self.predictor.predict_frames([frame_bgr])[0]
-        return prediction if self.edges is None else refine_prediction(frame_bgr, prediction, self.edges)
+        return refine_prediction(frame_bgr, self.predictor.predict_frames([frame_bgr])[0], self.edges)
 
 
 class TruthPolicy:

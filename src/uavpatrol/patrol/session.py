@@ -101,9 +101,8 @@ def patrol_to_folder(world, policy_spec: str, out: Path, route_spec: str = "auto
     route = load_route(route_spec, world, seed, route_length_m, turns)
     map_instructions, timed = load_instructions(instructions, route)
     warnings = instruction_placement_warnings(map_instructions, world.roads)
-    for warning in warnings:
-        if on_warning is not None:
-            on_warning(warning)
+    for warning in warnings if on_warning is not None else ():
+        on_warning(warning)
     bar = None
     if progress:
         from tqdm import tqdm

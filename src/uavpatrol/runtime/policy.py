@@ -39,8 +39,7 @@ class ModelPolicy:
         self.edges = edges
 
     def predict(self, image_bgr: np.ndarray, telemetry: Telemetry | None) -> Prediction:
-        prediction = self.predictor.predict_frames([image_bgr])[0]
-        return prediction if self.edges is None else refine_prediction(image_bgr, prediction, self.edges)
+        return refine_prediction(image_bgr, self.predictor.predict_frames([image_bgr])[0], self.edges)
 
 
 class TelemetryOraclePolicy:
