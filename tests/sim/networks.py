@@ -25,3 +25,14 @@ def ring_network(radius_m: float = 40.0, points: int = 720, width_m: float = 6.0
     pts = np.stack([radius_m * np.cos(t), radius_m * np.sin(t)], axis=1)
     pts[-1] = pts[0]
     return RoadNetwork({0: tuple(pts[0])}, [Road(0, 0, 0, pts, width_m)])
+
+
+def corner_network(arm_m: float = 100.0) -> RoadNetwork:
+    """An L-corner where two kinds of road meet: asphalt from node 0 (west) east to the
+    corner (node 1, the origin), concrete north from there to node 2, which the same
+    concrete road goes straight on from (a node of degree 2 that is no bend) to node 3."""
+    nodes = {0: (-arm_m, 0.0), 1: (0.0, 0.0), 2: (0.0, arm_m), 3: (0.0, 2 * arm_m)}
+    roads = [Road(0, 0, 1, np.array([nodes[0], nodes[1]]), 7.0, surface="asphalt"),
+             Road(1, 1, 2, np.array([nodes[1], nodes[2]]), 10.0, surface="concrete"),
+             Road(2, 2, 3, np.array([nodes[2], nodes[3]]), 10.0, surface="concrete")]
+    return RoadNetwork(nodes, roads)

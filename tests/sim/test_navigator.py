@@ -3,10 +3,11 @@ import math
 import numpy as np
 import pytest
 
-from networks import cross_network, ring_network, straight_network
+from networks import corner_network, cross_network, ring_network, straight_network
 from uavpatrol.errors import UserError
 from uavpatrol.geometry.conventions import wrap_angle_rad
-from uavpatrol.sim.navigator import Leg, Navigator, NavigatorConfig, legs_from_nodes, next_leg, random_route
+from uavpatrol.sim.navigator import (Leg, Navigator, NavigatorConfig, bend_turn_rad, legs_from_nodes, next_leg,
+                                     random_leg_into, random_route)
 
 DT = 1 / 30
 STILL = NavigatorConfig(wander_m=0.0, speed_variation=0.0)
@@ -124,3 +125,29 @@ def test_junction_lead_without_any_junction_falls_back_to_a_random_start():
 def test_junction_lead_must_be_an_ordered_pair_of_distances():
     with pytest.raises(ValueError, match="junction_lead_m"):
         Navigator(cross_network(), STILL, np.random.default_rng(0), junction_lead_m=(30.0, 10.0))
+
+
+def test_bend_turn_is_the_turn_of_a_walk_through_a_node_of_two_roads():
+    roads = corner_network()
+    assert bend_turn_rad(roads, 1) == pytest.approx(math.pi / 2, abs=1e-12)  # the L-corner
+    assert bend_turn_rad(roads, 2) == pytest.approx(0.0, abs=1e-12)  # straight on
+    assert bend_turn_rad(roads, 0) == 0.0  # a dead end is no bend
+    assert bend_turn_rad(cross_network(), 0) == 0.0  # nor is a junction
+
+
+def test_bend_lead_starts_the_walk_that_far_before_the_corner_and_walks_round_it():
+    roads = corner_network()
+    for seed in range(6):
+        nav = Navigator(roads, STILL, np.random.default_rng(seed), junction_lead_m=(5.0, 20.0), lead_into="bend")
+        assert nav.path.legs[0].end_node(roads) == 1  # never into the straight node 2
+        assert 5.0 - 1e-9 <= float(np.linalg.norm(nav.state.position_m)) <= 20.0 + 1e-9
+        walk(nav, 30.0)  # >= 30 m at >= 1 m/s: round the corner onto the other road
+        assert len(nav.path.legs) >= 2 and nav.path.legs[1].start_node(roads) == 1
+        assert float(np.linalg.norm(nav.state.position_m)) > 5.0
+
+
+def test_bend_lead_without_any_bend_falls_back_to_a_random_start_and_unknown_targets_are_refused():
+    leg = random_leg_into(cross_network(), np.random.default_rng(0), 30.0, "bend")
+    assert leg.road_id in range(4)
+    with pytest.raises(ValueError, match="lead walks into one of"):
+        random_leg_into(corner_network(), np.random.default_rng(0), 30.0, "roundabout")

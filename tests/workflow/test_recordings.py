@@ -18,6 +18,9 @@ def test_seed_ranges():
 def test_spec_names_and_validation():
     assert RecordingSpec("7", 3, 900, 60.0, 15.0).name == "w0007-s003-a60-p15"
     assert RecordingSpec("7", 3, junctions=True, loose_tracking=True).name == "w0007-s003-a60-p0-j-l"
+    assert RecordingSpec("7", 3, 600, bends=True).name == "w0007-s003-a60-p0-b"
+    with pytest.raises(UserError, match="not both"):
+        RecordingSpec("7", 3, junctions=True, bends=True)
     with pytest.raises(UserError, match="30 frames"):
         RecordingSpec("7", 0, frames=10)
 

@@ -96,11 +96,36 @@ def random_start_leg(roads: RoadNetwork, rng: np.random.Generator) -> Leg:
     return Leg(road.id, bool(rng.integers(2)))
 
 
-def random_leg_into_junction(roads: RoadNetwork, rng: np.random.Generator, min_length_m: float) -> Leg:
-    """A random leg at least ``min_length_m`` long that ends at a junction (>= 3 branches),
-    chance proportional to its length; a plain :func:`random_start_leg` if there is none."""
+BEND_MIN_TURN_RAD = math.pi / 4
+"""A node where exactly two roads meet is a *bend* when walking through it turns by at least this."""
+
+LEAD_TARGETS = ("junction", "bend")
+"""What a lead start (``lead_m``) walks into: a junction (>= 3 branches) or a sharp bend."""
+
+
+def bend_turn_rad(roads: RoadNetwork, node_id: int) -> float:
+    """How far [rad, 0..pi] a walk through a node of degree 2 turns (0 = straight on); 0 for any other node."""
+    branches = roads.branches(node_id)
+    if len(branches) != 2:
+        return 0.0
+    return math.pi - abs(wrap_angle_rad(branches[0].heading_rad - branches[1].heading_rad))
+
+
+def _ends_in(roads: RoadNetwork, node_id: int, target: str) -> bool:
+    if target == "junction":
+        return roads.degree(node_id) >= 3
+    return bend_turn_rad(roads, node_id) >= BEND_MIN_TURN_RAD
+
+
+def random_leg_into(roads: RoadNetwork, rng: np.random.Generator, min_length_m: float,
+                    target: str = "junction") -> Leg:
+    """A random leg at least ``min_length_m`` long that ends at a ``target`` node: a junction
+    (>= 3 branches) or a bend (two roads turning by >= :data:`BEND_MIN_TURN_RAD`), chance
+    proportional to its length; a plain :func:`random_start_leg` if there is none."""
+    if target not in LEAD_TARGETS:
+        raise ValueError(f"a lead walks into one of {LEAD_TARGETS}, got {target!r}")
     legs = [Leg(r.id, forward) for r in roads.roads if r.length_m >= min_length_m for forward in (True, False)]
-    legs = [leg for leg in legs if roads.degree(leg.end_node(roads)) >= 3]
+    legs = [leg for leg in legs if _ends_in(roads, leg.end_node(roads), target)]
     if not legs:
         return random_start_leg(roads, rng)
     lengths = np.array([roads.road(leg.road_id).length_m for leg in legs])
@@ -208,18 +233,20 @@ class Navigator:
     ``junction_lead_m = (a, b)`` (with no route and no start) instead starts a random
     ``U(a, b)`` metres before the end of a leg that ends at a junction, so that a short
     walk crosses one: footage of junctions, which a walk from a random point rarely reaches.
+    ``lead_into="bend"`` makes that a sharp bend (:func:`bend_turn_rad`) instead: footage
+    of L-corners, which walks started before junctions rarely reach.
     """
 
     def __init__(self, roads: RoadNetwork, config: NavigatorConfig, rng: np.random.Generator,
                  route=(), start: Leg | None = None, start_arc_m: float | None = None,
-                 junction_lead_m: tuple[float, float] | None = None):
+                 junction_lead_m: tuple[float, float] | None = None, lead_into: str = "junction"):
         self.config, self._rng = config, rng
         planned = legs_from_nodes(roads, route) if len(route) else []
         if junction_lead_m is not None and not planned and start is None and start_arc_m is None:
             lo, hi = junction_lead_m
             if not 0.0 <= lo <= hi:
                 raise ValueError(f"junction_lead_m must be (a, b) with 0 <= a <= b, got {junction_lead_m}")
-            start = random_leg_into_junction(roads, rng, hi)
+            start = random_leg_into(roads, rng, hi, lead_into)
             start_arc_m = max(0.0, roads.road(start.road_id).length_m - float(rng.uniform(lo, hi)))
         first = planned.pop(0) if planned else (start or random_start_leg(roads, rng))
         length = roads.road(first.road_id).length_m

@@ -25,7 +25,7 @@ from tqdm import tqdm
 import uavpatrol
 from uavpatrol.fileio import atomic_output_dir, atomic_write_json, atomic_write_text
 from uavpatrol.geometry.camera import CameraIntrinsics
-from uavpatrol.sim.navigator import Navigator, NavigatorConfig, legs_from_nodes
+from uavpatrol.sim.navigator import LEAD_TARGETS, Navigator, NavigatorConfig, legs_from_nodes
 from uavpatrol.sim.photometric import Photometric, PhotometricConfig
 from uavpatrol.sim.render import render_frame
 from uavpatrol.sim.tracking_drone import TrackerConfig, TrackingDrone
@@ -58,7 +58,9 @@ class ObservationConfig:
     route: tuple[int, ...] = ()
     """Node ids the navigator walks first (random turns after them)."""
     junction_lead_m: tuple[float, float] | None = None
-    """Without a route: start U(a, b) m before a junction (see :class:`Navigator`)."""
+    """Without a route: start U(a, b) m before a junction or bend (see :class:`Navigator`)."""
+    lead_into: str = "junction"
+    """What ``junction_lead_m`` walks into: "junction" or "bend" (:data:`LEAD_TARGETS`)."""
     crf: int = 20
     preset: str = "superfast"
     """x264 preset: superfast costs ~40 % less CPU than veryfast for ~10 % larger files."""
@@ -75,6 +77,8 @@ class ObservationConfig:
                              f"got {self.width_px}x{self.height_px}")
         if self.encoder_threads < 1:
             raise ValueError(f"encoder_threads must be >= 1, got {self.encoder_threads}")
+        if self.lead_into not in LEAD_TARGETS:
+            raise ValueError(f"lead_into must be one of {LEAD_TARGETS}, got {self.lead_into!r}")
         CameraIntrinsics.from_hfov(self.width_px, self.height_px, self.hfov_deg)
 
     @property
@@ -88,7 +92,7 @@ def footage(world, config: ObservationConfig) -> Iterator[tuple[np.ndarray, Fram
     intrinsics, dt = config.intrinsics, 1.0 / config.fps
     walk_rng, tracker_rng, camera_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(config.seed).spawn(3))
     navigator = Navigator(world.roads, config.navigator, walk_rng, route=config.route,
-                          junction_lead_m=config.junction_lead_m)
+                          junction_lead_m=config.junction_lead_m, lead_into=config.lead_into)
     drone = TrackingDrone(intrinsics, config.tracker, tracker_rng, navigator.state)
     effects = None
     if config.photometric.enabled:
@@ -142,6 +146,7 @@ def observation_meta(world, config: ObservationConfig) -> dict:
         "world": world.to_meta(),
         "route": list(config.route),
         "junction_lead_m": None if config.junction_lead_m is None else list(config.junction_lead_m),
+        "lead_into": config.lead_into,
         "tracker": dataclasses.asdict(config.tracker),
         "navigator": dataclasses.asdict(config.navigator),
         "photometric": dataclasses.asdict(config.photometric),

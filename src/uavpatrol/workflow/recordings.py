@@ -29,6 +29,11 @@ JUNCTION_LEAD_M = (10.0, 30.0)
 """A junction recording starts this far [m] before the junction: at 1-1.8 m/s a 900-frame
 (30 s) walk then shows the approach, the crossing and the road after it."""
 
+BEND_LEAD_M = (5.0, 20.0)
+"""A bend recording starts this far [m] before a sharp bend (an L-corner, often where two
+kinds of road meet): a 600-frame (20 s) walk then shows the approach, the turn and the
+road after it."""
+
 
 @dataclass(frozen=True)
 class RecordingSpec:
@@ -44,6 +49,8 @@ class RecordingSpec:
     """Keep observation/video.mp4 after labeling (about 0.1 MB per frame at 1080p)."""
     junctions: bool = False
     """Start the walk 10-30 m before a junction (:data:`JUNCTION_LEAD_M`), so that it crosses one."""
+    bends: bool = False
+    """Start the walk 5-20 m before a sharp bend (:data:`BEND_LEAD_M`), so that it turns one."""
     loose_tracking: bool = False
     """Film with :data:`uavpatrol.sim.tracking_drone.LOOSE_TRACKING` (the navigator off-centre)."""
 
@@ -52,12 +59,15 @@ class RecordingSpec:
             raise UserError(f"a recording needs at least 30 frames, got {self.frames}")
         if not 0.0 <= self.pitch_deg <= 45.0:
             raise UserError(f"camera pitch must lie in 0..45 deg, got {self.pitch_deg}")
+        if self.junctions and self.bends:
+            raise UserError("a recording starts before a junction or before a bend, not both: "
+                            "build --junctions and --bends recordings apart")
 
     @property
     def name(self) -> str:
         world = Path(self.world).stem if not str(self.world).isdigit() else f"w{int(self.world):04d}"
         return (f"{world}-s{self.seed:03d}-a{self.altitude_m:g}-p{self.pitch_deg:g}" + ("-j" if self.junctions else "")
-                + ("-l" if self.loose_tracking else ""))
+                + ("-b" if self.bends else "") + ("-l" if self.loose_tracking else ""))
 
 
 def parse_seed_ranges(text: str) -> list[int]:
@@ -102,12 +112,13 @@ def record(spec: RecordingSpec, root) -> dict:
         return {"name": spec.name, "status": "already finished", "labeled": str(labeled)}
     if not (observation / "truth.csv").is_file():
         world = load_world(spec.world)
+        lead_m = JUNCTION_LEAD_M if spec.junctions else BEND_LEAD_M if spec.bends else None
         config = ObservationConfig(
             frames=spec.frames, seed=spec.seed,
             tracker=TrackerConfig(altitude_m=spec.altitude_m, pitch_from_nadir_rad=math.radians(spec.pitch_deg),
                                   **(LOOSE_TRACKING if spec.loose_tracking else {})),
             photometric=replace(PhotometricConfig(), enabled=spec.photometric),
-            encoder_threads=1, junction_lead_m=JUNCTION_LEAD_M if spec.junctions else None,
+            encoder_threads=1, junction_lead_m=lead_m, lead_into="bend" if spec.bends else "junction",
         )
         write_observation(world, config, observation, progress=False)
     truth = observation / "truth.csv"
