@@ -1,6 +1,7 @@
 import json
 import math
 
+import numpy as np
 import pytest
 
 from uavpatrol.control.instructions import instruction_from_dict
@@ -109,3 +110,21 @@ def test_runtime_instruction_progress_moves_the_marker_it_names():
     mission.instruction_progress("#2 right", "done")
     assert mission.instruction_views()[1]["status"] == "done"
     assert changes == ["instructions"] * 3
+
+
+def test_a_marker_off_every_junction_of_the_worlds_map_is_warned_about():
+    from uavpatrol.sim.roads import Road, RoadNetwork
+    from uavpatrol.station.maps import MapView
+
+    nodes = {0: (0.0, 0.0), 1: (100.0, 0.0), 2: (-100.0, 0.0), 3: (0.0, 100.0)}  # a T-junction at the origin
+    roads = RoadNetwork(nodes, [Road(i, 0, i, np.array([nodes[0], nodes[i]]), 8.0) for i in (1, 2, 3)])
+    mission = Mission(map_view=MapView(roads=roads))
+    assert place(mission, "left", 3.0, 4.0) == (True, "instruction #1 left placed at (3, 4) m")  # 5 m: on it
+    assert place(mission, "right", 20.0, 15.0) == (
+        True, "instruction #2 right placed at (20, 15) m; warning: instruction #2 right at (20, 15) m lies 25 m "
+              "from the nearest junction (node 0 at (0, 0) m); its turn waits for its point and then follows the "
+              "line through it, so place the point on the junction")
+    ok, text = mission.handle({"type": "instruction_move", "id": 2, "x_m": 0.0, "y_m": -6.0})
+    assert ok and text == "instruction #2 right moved to (0, -6) m"
+    # a map image with no road network says nothing
+    assert place(Mission(map_view=MapView()), "left", 500.0, 500.0) == (True, "instruction #1 left placed at (500, 500) m")

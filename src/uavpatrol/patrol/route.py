@@ -271,23 +271,32 @@ class RouteProgress:
 def instruction_placement_warnings(instructions, roads: RoadNetwork,
                                    max_m: float = JUNCTION_PLACEMENT_M) -> list[str]:
     """A sentence for each map instruction whose point lies more than ``max_m`` from every
-    junction of ``roads``: its turn waits for the point and the drone is then steered onto
-    the line through it, so a point beside the junction flies the drone beside the road."""
-    nodes = roads.junctions()
-    if not nodes:
-        return []
-    where = np.array([roads.nodes[n] for n in nodes], float)
+    junction of ``roads`` (see :func:`placement_warning`)."""
     warnings = []
     for number, instruction in enumerate(instructions, start=1):
         if instruction.point_m is None:
             continue
-        distances = np.linalg.norm(where - np.asarray(instruction.point_m), axis=1)
-        k = int(np.argmin(distances))
-        if distances[k] > max_m:
-            x, y = instruction.point_m
-            name = f" ({instruction.label})" if instruction.label else ""
-            warnings.append(
-                f"map instruction {number}{name} at ({x:.0f}, {y:.0f}) m lies {distances[k]:.0f} m from the nearest "
-                f"junction (node {nodes[k]} at ({where[k][0]:.0f}, {where[k][1]:.0f}) m); its turn waits for its point "
-                f"and then follows the line through it, so place the point on the junction")
+        name = f"map instruction {number}" + (f" ({instruction.label})" if instruction.label else "")
+        warning = placement_warning(name, instruction.point_m, roads, max_m)
+        if warning is not None:
+            warnings.append(warning)
     return warnings
+
+
+def placement_warning(name: str, point_m, roads: RoadNetwork, max_m: float = JUNCTION_PLACEMENT_M) -> str | None:
+    """Why the map point ``point_m`` (x, y) [m] of the instruction called ``name`` is badly
+    placed, or None: more than ``max_m`` from every junction of ``roads``, its turn waits
+    for the point and the drone is then steered onto the line through it, so a point
+    beside the junction flies the drone beside the road. None for a network without junctions."""
+    nodes = roads.junctions()
+    if not nodes:
+        return None
+    where = np.array([roads.nodes[n] for n in nodes], float)
+    distances = np.linalg.norm(where - np.asarray(point_m, float), axis=1)
+    k = int(np.argmin(distances))
+    if distances[k] <= max_m:
+        return None
+    x, y = point_m
+    return (f"{name} at ({x:.0f}, {y:.0f}) m lies {distances[k]:.0f} m from the nearest "
+            f"junction (node {nodes[k]} at ({where[k][0]:.0f}, {where[k][1]:.0f}) m); its turn waits for its point "
+            f"and then follows the line through it, so place the point on the junction")

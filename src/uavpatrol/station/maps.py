@@ -14,7 +14,7 @@ tile URL is configured, the URL template and the geodetic origin of the local fr
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import urlsplit
 
@@ -42,6 +42,9 @@ class MapView:
     origin_lon_deg: float | None = None
     revision: int = 0
     name: str = ""
+    roads: object | None = field(default=None, compare=False, repr=False)
+    """The simulator world's road network when this is its map (a
+    :class:`uavpatrol.sim.roads.RoadNetwork`): map points are then checked against its junctions."""
 
     def view(self) -> dict:
         """The page's description of the map (the image itself is fetched from ``/map``)."""
@@ -131,4 +134,5 @@ def map_from_world(world, revision: int = 0, max_size_px: int = 2048) -> MapView
     s = 1.0 / t.metres_per_px
     affine = (s, 0.0, -t.x0_m * s - 0.5, 0.0, -s, t.y1_m * s - 0.5)
     return MapView(data, media, t.width_px, t.height_px, affine, revision=revision, name=world.name,
-                   origin_lat_deg=float(world.origin_lat_lon[0]), origin_lon_deg=float(world.origin_lat_lon[1]))
+                   origin_lat_deg=float(world.origin_lat_lon[0]), origin_lon_deg=float(world.origin_lat_lon[1]),
+                   roads=world.roads)

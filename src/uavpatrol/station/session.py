@@ -117,7 +117,7 @@ class Mission:
             self._instructions[ins.id] = ins
             self._send_instruction(ins)
         self.on_change("instructions")
-        return True, f"instruction {ins.label} placed at ({ins.x_m:.0f}, {ins.y_m:.0f}) m"
+        return True, f"instruction {ins.label} placed at ({ins.x_m:.0f}, {ins.y_m:.0f}) m" + self._placement(ins)
 
     def _instruction_move(self, msg) -> tuple[bool, str]:
         with self._lock:
@@ -126,10 +126,21 @@ class Mission:
                 return False, f"there is no instruction #{msg['id']}"
             if ins.status == "done":
                 return False, f"instruction {ins.label} was already carried out"
-            self._instructions[ins.id] = replace(ins, x_m=msg["x_m"], y_m=msg["y_m"], status="pending")
+            ins = self._instructions[ins.id] = replace(ins, x_m=msg["x_m"], y_m=msg["y_m"], status="pending")
             self._resend_all()
         self.on_change("instructions")
-        return True, f"instruction {ins.label} moved to ({msg['x_m']:.0f}, {msg['y_m']:.0f}) m"
+        return True, f"instruction {ins.label} moved to ({ins.x_m:.0f}, {ins.y_m:.0f}) m" + self._placement(ins)
+
+    def _placement(self, ins: MapInstruction) -> str:
+        """``"; warning: ..."`` when the map is a simulator world's and the marker lies off
+        every junction (:func:`uavpatrol.patrol.route.placement_warning`), else ``""``."""
+        roads = getattr(self.map, "roads", None)
+        if roads is None:
+            return ""
+        from uavpatrol.patrol.route import placement_warning
+
+        warning = placement_warning(f"instruction {ins.label}", (ins.x_m, ins.y_m), roads)
+        return "" if warning is None else f"; warning: {warning}"
 
     def _instruction_delete(self, msg) -> tuple[bool, str]:
         with self._lock:
