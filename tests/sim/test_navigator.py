@@ -151,3 +151,16 @@ def test_bend_lead_without_any_bend_falls_back_to_a_random_start_and_unknown_tar
     assert leg.road_id in range(4)
     with pytest.raises(ValueError, match="lead walks into one of"):
         random_leg_into(corner_network(), np.random.default_rng(0), 30.0, "roundabout")
+
+
+def test_straight_on_walks_across_a_crossing_where_a_random_walk_turns():
+    # cross_network: arriving at the X from the east (arm 1 walked inwards), straight on is arm 2 (west)
+    roads = cross_network()
+    arriving = Leg(1, False)  # road 1 runs 0 -> 1 (east arm); walked 1 -> 0 it arrives from the east
+    assert all(next_leg(roads, arriving, np.random.default_rng(s), straight_on=1.0) == Leg(2, True) for s in range(8))
+    turns = {next_leg(roads, arriving, np.random.default_rng(s)) for s in range(40)}
+    assert turns == {Leg(2, True), Leg(3, True), Leg(4, True)}  # at 0: any branch but back
+    # no road within 30 deg of straight on: a random branch even at 1 (the corner of an L)
+    assert next_leg(corner_network(), Leg(0, True), np.random.default_rng(0), straight_on=1.0) == Leg(1, True)
+    with pytest.raises(ValueError, match="straight_on"):
+        NavigatorConfig(straight_on=1.5)

@@ -19,6 +19,7 @@ def test_spec_names_and_validation():
     assert RecordingSpec("7", 3, 900, 60.0, 15.0).name == "w0007-s003-a60-p15"
     assert RecordingSpec("7", 3, junctions=True, loose_tracking=True).name == "w0007-s003-a60-p0-j-l"
     assert RecordingSpec("7", 3, 600, bends=True).name == "w0007-s003-a60-p0-b"
+    assert RecordingSpec("7", 3, junctions=True, straight_on=True).name == "w0007-s003-a60-p0-j-s"
     with pytest.raises(UserError, match="not both"):
         RecordingSpec("7", 3, junctions=True, bends=True)
     with pytest.raises(UserError, match="30 frames"):

@@ -28,6 +28,9 @@ def register(subparsers) -> None:
     build.add_argument("--bends", action="store_true",
                        help="start each walk 5-20 m before a sharp bend (an L-corner, often where two kinds of "
                             "road meet), so that every recording turns one; use --frames 600")
+    build.add_argument("--straight-on", action="store_true",
+                       help="at junctions the walker goes straight on wherever a road does (footage of crossings "
+                            "passed straight, with --junctions)")
     build.add_argument("--loose-tracking", action="store_true",
                        help="film with a loose camera operator: the navigator wanders across the frame and the "
                             "heading drifts up to 40 deg off the walk (the road off-centre, as after a drift)")
@@ -59,7 +62,8 @@ def run_build(args) -> int:
     pitches = itertools.cycle(_floats(args.pitches, "pitches"))
     specs = [RecordingSpec(str(w), args.seed + i, args.frames, next(altitudes), next(pitches),
                            not args.no_photometric, args.keep_video, junctions=args.junctions,
-                           bends=args.bends, loose_tracking=args.loose_tracking)
+                           bends=args.bends, straight_on=args.straight_on,
+                           loose_tracking=args.loose_tracking)
              for i, w in enumerate(worlds)]
     folders = build_recordings(specs, args.out, args.workers, progress=not args.quiet)
     print(f"{len(folders)} labeled recordings under {args.out}:")

@@ -51,16 +51,27 @@ class Leg:
         return Leg(self.road_id, not self.from_start)
 
 
-def next_leg(roads: RoadNetwork, leg: Leg, rng: np.random.Generator) -> Leg:
+STRAIGHT_ON_RAD = math.pi / 6
+"""A branch within this angle of the arriving heading goes straight on (for ``straight_on``)."""
+
+
+def next_leg(roads: RoadNetwork, leg: Leg, rng: np.random.Generator, straight_on: float = 0.0) -> Leg:
     """The leg a walker takes after ``leg``: a random branch at its end node other than
-    straight back, or back along ``leg`` at a dead end."""
+    straight back, or back along ``leg`` at a dead end. With chance ``straight_on`` (0-1)
+    the branch nearest straight on instead, if one lies within :data:`STRAIGHT_ON_RAD`."""
     node = leg.end_node(roads)
     back = leg.reversed()
-    options = [Leg(b.road_id, b.from_start) for b in roads.branches(node)]
-    options = [o for o in options if o != back]
-    if not options:
+    branches = [b for b in roads.branches(node) if Leg(b.road_id, b.from_start) != back]
+    if not branches:
         return back
-    return options[int(rng.integers(len(options)))]
+    if straight_on > 0.0:
+        arrival = next(b.heading_rad for b in roads.branches(node) if Leg(b.road_id, b.from_start) == back) + math.pi
+        turn = [abs(float(wrap_angle_rad(b.heading_rad - arrival))) for b in branches]
+        k = int(np.argmin(turn))
+        if turn[k] <= STRAIGHT_ON_RAD and rng.random() < straight_on:
+            return Leg(branches[k].road_id, branches[k].from_start)
+    pick = branches[int(rng.integers(len(branches)))]
+    return Leg(pick.road_id, pick.from_start)
 
 
 def legs_from_nodes(roads: RoadNetwork, node_ids) -> list[Leg]:
@@ -139,8 +150,8 @@ class WalkPath:
     from :func:`next_leg`.
     """
 
-    def __init__(self, roads: RoadNetwork, first: Leg, start_arc_m: float, planned, rng):
-        self._roads, self._rng, self._planned = roads, rng, list(planned)
+    def __init__(self, roads: RoadNetwork, first: Leg, start_arc_m: float, planned, rng, straight_on: float = 0.0):
+        self._roads, self._rng, self._planned, self._straight_on = roads, rng, list(planned), straight_on
         pts = first.points_m(roads)
         cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
         keep = cum > start_arc_m
@@ -168,7 +179,7 @@ class WalkPath:
     def ensure(self, arc_m: float) -> None:
         """Extend the path until it reaches ``arc_m``."""
         while self.length_m < arc_m:
-            leg = self._planned.pop(0) if self._planned else next_leg(self._roads, self.legs[-1], self._rng)
+            leg = self._planned.pop(0) if self._planned else next_leg(self._roads, self.legs[-1], self._rng, self._straight_on)
             self._append(leg, leg.points_m(self._roads)[1:])
 
     def points(self, arcs_m) -> np.ndarray:
@@ -198,6 +209,9 @@ class NavigatorConfig:
     wander_period_s: tuple[float, float] = (15.0, 60.0)
     lookahead_m: float = 2.0
     max_turn_rate_rps: float = math.pi / 2
+    straight_on: float = 0.0
+    """Chance [0-1] that at a junction the walker goes straight on, where a road does
+    (:func:`next_leg`); otherwise, and at 0, a random branch."""
 
     def __post_init__(self):
         if not 0.1 <= self.speed_min_mps <= self.speed_max_mps <= 5.0:
@@ -213,6 +227,8 @@ class NavigatorConfig:
             raise ValueError(f"lookahead_m must lie in [0.2, {CARROT_SEARCH_M / 3}], got {self.lookahead_m}")
         if not self.max_turn_rate_rps > 0:
             raise ValueError(f"max_turn_rate_rps must be positive, got {self.max_turn_rate_rps}")
+        if not 0.0 <= self.straight_on <= 1.0:
+            raise ValueError(f"straight_on must lie in [0, 1], got {self.straight_on}")
 
 
 @dataclass(frozen=True)
@@ -252,7 +268,8 @@ class Navigator:
         length = roads.road(first.road_id).length_m
         if start_arc_m is None:
             start_arc_m = 0.0 if route else float(rng.uniform(0.0, 0.5)) * length
-        self.path = WalkPath(roads, first, float(np.clip(start_arc_m, 0.0, length)), planned, rng)
+        self.path = WalkPath(roads, first, float(np.clip(start_arc_m, 0.0, length)), planned, rng,
+                             config.straight_on)
         self._base_speed = float(rng.uniform(config.speed_min_mps, config.speed_max_mps))
         self._speed_period_s = float(rng.uniform(20.0, 60.0))
         self._speed_phase = float(rng.uniform(0, 2 * math.pi))

@@ -51,6 +51,8 @@ class RecordingSpec:
     """Start the walk 10-30 m before a junction (:data:`JUNCTION_LEAD_M`), so that it crosses one."""
     bends: bool = False
     """Start the walk 5-20 m before a sharp bend (:data:`BEND_LEAD_M`), so that it turns one."""
+    straight_on: bool = False
+    """At junctions the walker goes straight on where a road does (``NavigatorConfig.straight_on`` 1)."""
     loose_tracking: bool = False
     """Film with :data:`uavpatrol.sim.tracking_drone.LOOSE_TRACKING` (the navigator off-centre)."""
 
@@ -67,7 +69,7 @@ class RecordingSpec:
     def name(self) -> str:
         world = Path(self.world).stem if not str(self.world).isdigit() else f"w{int(self.world):04d}"
         return (f"{world}-s{self.seed:03d}-a{self.altitude_m:g}-p{self.pitch_deg:g}" + ("-j" if self.junctions else "")
-                + ("-b" if self.bends else "") + ("-l" if self.loose_tracking else ""))
+                + ("-b" if self.bends else "") + ("-s" if self.straight_on else "") + ("-l" if self.loose_tracking else ""))
 
 
 def parse_seed_ranges(text: str) -> list[int]:
@@ -101,6 +103,7 @@ def record(spec: RecordingSpec, root) -> dict:
     from uavpatrol.labeling.pipeline import LabelConfig, label_video
     from uavpatrol.labeling.report import write_report
     from uavpatrol.labeling.truth import first_box, road_widths
+    from uavpatrol.sim.navigator import NavigatorConfig
     from uavpatrol.sim.observe import ObservationConfig, write_observation
     from uavpatrol.sim.photometric import PhotometricConfig
     from uavpatrol.sim.tracking_drone import LOOSE_TRACKING, TrackerConfig
@@ -118,6 +121,7 @@ def record(spec: RecordingSpec, root) -> dict:
             tracker=TrackerConfig(altitude_m=spec.altitude_m, pitch_from_nadir_rad=math.radians(spec.pitch_deg),
                                   **(LOOSE_TRACKING if spec.loose_tracking else {})),
             photometric=replace(PhotometricConfig(), enabled=spec.photometric),
+            navigator=NavigatorConfig(straight_on=1.0 if spec.straight_on else 0.0),
             encoder_threads=1, junction_lead_m=lead_m, lead_into="bend" if spec.bends else "junction",
         )
         write_observation(world, config, observation, progress=False)
