@@ -45,3 +45,20 @@ def test_held_out_worlds_need_the_flag(tmp_path, capsys):
     assert main(["dataset", "build", "--worlds", "1000-1001", "--out", str(tmp_path / "t")]) == 2
     assert "held out" in capsys.readouterr().err
     assert not (tmp_path / "t").exists()
+
+
+def test_a_recording_without_labels_is_named_and_the_way_out_given():
+    from uavpatrol.workflow.recordings import empty_recording_warning, recording_outcome
+
+    good = {"name": "w0001-s001-a60-p0", "status": "labeled", "labeled": "root/w0001-s001-a60-p0/labeled",
+            "labelled": 580, "within_5_deg": 0.987}
+    empty = {"name": "w0342-s342-a70-p0-j-s", "status": "labeled", "labeled": "root/w0342-s342-a70-p0-j-s/labeled",
+             "labelled": 0, "within_5_deg": float("nan"), "first_skip": "navigator lost (correlation 0.24 < 0.25) at frame 7"}
+    assert recording_outcome(good) == "w0001-s001-a60-p0: 99% within 5 deg"
+    assert recording_outcome(empty) == "w0342-s342-a70-p0-j-s: no labeled frames"
+    assert empty_recording_warning(good) is None
+    assert empty_recording_warning(empty) == (
+        "warning: w0342-s342-a70-p0-j-s has no labeled frames (navigator lost (correlation 0.24 < 0.25) at frame 7), "
+        "so it adds nothing to training; delete root/w0342-s342-a70-p0-j-s and build again with another --seed "
+        "to film it anew")
+    assert empty_recording_warning({"name": "x", "status": "already finished", "labeled": "r/x/labeled"}) is None

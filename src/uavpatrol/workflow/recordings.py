@@ -134,10 +134,33 @@ def record(spec: RecordingSpec, root) -> dict:
     metrics, _, _ = write_report(labeled, truth, None, None)
     if not spec.keep_video:
         video.unlink()
-    return {
+    result = {
         "name": spec.name, "status": "labeled", "labeled": str(labeled), "frames": summary.frames,
         "labelled": summary.labelled, "coverage": metrics.coverage, "within_5_deg": metrics.within_5_deg,
     }
+    if not summary.labelled:
+        rows = (labeled / "skipped.csv").read_text().splitlines()[1:2]
+        result["first_skip"] = rows[0].split(",", 1)[1] if rows else ""
+    return result
+
+
+def recording_outcome(result: dict) -> str:
+    """The progress bar's word on one finished recording."""
+    if result.get("status") == "already finished":
+        return f"{result['name']}: already finished"
+    if not result.get("labelled"):
+        return f"{result['name']}: no labeled frames"
+    return f"{result['name']}: {result['within_5_deg']:.0%} within 5 deg"
+
+
+def empty_recording_warning(result: dict) -> str | None:
+    """A sentence for a recording the labeler gave no labels (it adds nothing to training), else None."""
+    if result.get("status") != "labeled" or result.get("labelled"):
+        return None
+    why = f" ({result['first_skip']})" if result.get("first_skip") else ""
+    folder = Path(result["labeled"]).parent
+    return (f"warning: {result['name']} has no labeled frames{why}, so it adds nothing to training; "
+            f"delete {folder} and build again with another --seed to film it anew")
 
 
 def build_recordings(specs: list[RecordingSpec], root, workers: int = 2, progress: bool = True) -> list[Path]:
@@ -162,7 +185,10 @@ def build_recordings(specs: list[RecordingSpec], root, workers: int = 2, progres
                 spec = futures[future]
                 try:
                     result = future.result()
-                    bar.set_postfix_str(f"{spec.name}: {result.get('within_5_deg', 0):.0%} within 5 deg")
+                    bar.set_postfix_str(recording_outcome(result))
+                    warning = empty_recording_warning(result)
+                    if warning is not None:
+                        tqdm.write(warning, file=sys.stderr)
                 except Exception as exc:  # one failed recording must not lose the others
                     failures.append(f"{spec.name}: {exc}")
                 bar.update()
