@@ -61,11 +61,12 @@ def next_leg(roads: RoadNetwork, leg: Leg, rng: np.random.Generator, straight_on
     the branch nearest straight on instead, if one lies within :data:`STRAIGHT_ON_RAD`."""
     node = leg.end_node(roads)
     back = leg.reversed()
-    branches = [b for b in roads.branches(node) if Leg(b.road_id, b.from_start) != back]
+    at_node = roads.branches(node)
+    branches = [b for b in at_node if Leg(b.road_id, b.from_start) != back]
     if not branches:
         return back
     if straight_on > 0.0:
-        arrival = next(b.heading_rad for b in roads.branches(node) if Leg(b.road_id, b.from_start) == back) + math.pi
+        arrival = next(b.heading_rad for b in at_node if Leg(b.road_id, b.from_start) == back) + math.pi
         turn = [abs(float(wrap_angle_rad(b.heading_rad - arrival))) for b in branches]
         k = int(np.argmin(turn))
         if turn[k] <= STRAIGHT_ON_RAD and rng.random() < straight_on:
@@ -111,7 +112,8 @@ BEND_MIN_TURN_RAD = math.pi / 4
 """A node where exactly two roads meet is a *bend* when walking through it turns by at least this."""
 
 LEAD_TARGETS = ("junction", "bend")
-"""What a lead start (``lead_m``) walks into: a junction (>= 3 branches) or a sharp bend."""
+"""What a lead start (``Navigator(junction_lead_m=..., lead_into=...)``) walks into: a
+junction (>= 3 branches) or a sharp bend."""
 
 
 def bend_turn_rad(roads: RoadNetwork, node_id: int) -> float:
@@ -179,7 +181,8 @@ class WalkPath:
     def ensure(self, arc_m: float) -> None:
         """Extend the path until it reaches ``arc_m``."""
         while self.length_m < arc_m:
-            leg = self._planned.pop(0) if self._planned else next_leg(self._roads, self.legs[-1], self._rng, self._straight_on)
+            leg = (self._planned.pop(0) if self._planned
+                   else next_leg(self._roads, self.legs[-1], self._rng, self._straight_on))
             self._append(leg, leg.points_m(self._roads)[1:])
 
     def points(self, arcs_m) -> np.ndarray:
