@@ -5,6 +5,7 @@ import pytest
 
 from networks import corner_network, cross_network, ring_network, straight_network
 from uavpatrol.errors import UserError
+from uavpatrol.sim.roads import Road, RoadNetwork
 from uavpatrol.geometry.conventions import wrap_angle_rad
 from uavpatrol.sim.navigator import (Leg, Navigator, NavigatorConfig, bend_turn_rad, legs_from_nodes, next_leg,
                                      random_leg_into, random_route)
@@ -160,7 +161,11 @@ def test_straight_on_walks_across_a_crossing_where_a_random_walk_turns():
     assert all(next_leg(roads, arriving, np.random.default_rng(s), straight_on=1.0) == Leg(2, True) for s in range(8))
     turns = {next_leg(roads, arriving, np.random.default_rng(s)) for s in range(40)}
     assert turns == {Leg(2, True), Leg(3, True), Leg(4, True)}  # at 0: any branch but back
-    # no road within 30 deg of straight on: a random branch even at 1 (the corner of an L)
-    assert next_leg(corner_network(), Leg(0, True), np.random.default_rng(0), straight_on=1.0) == Leg(1, True)
+    # a T entered from its stem (arm 4, from the south): no road within 30 deg of straight on,
+    # so a random branch even at 1, both sides in turn
+    nodes = {0: (0.0, 0.0), 1: (100.0, 0.0), 2: (-100.0, 0.0), 4: (0.0, -100.0)}
+    tee = RoadNetwork(nodes, [Road(i, 0, i, np.array([nodes[0], nodes[i]]), 8.0) for i in (1, 2, 4)])
+    sides = {next_leg(tee, Leg(4, False), np.random.default_rng(s), straight_on=1.0) for s in range(40)}
+    assert sides == {Leg(1, True), Leg(2, True)}
     with pytest.raises(ValueError, match="straight_on"):
         NavigatorConfig(straight_on=1.5)
