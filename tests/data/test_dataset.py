@@ -75,6 +75,26 @@ def test_folder_without_labels_and_repeated_folders_are_refused(tmp_path):
         load_recordings([folder, folder])
 
 
+def _empty(folder):
+    """Keep the header of ``folder``'s labels.csv, drop its rows (a walk the labeler lost at once)."""
+    header = (folder / "labels.csv").read_text().splitlines()[0]
+    (folder / "labels.csv").write_text(header + "\n")
+    return folder
+
+
+def test_a_folder_without_labeled_frames_is_left_out_and_named(tmp_path):
+    good = [write_recording(tmp_path / f"rec{i}", frames=3, seed=i) for i in range(2)]
+    empty = _empty(write_recording(tmp_path / "lost", frames=3, seed=5))
+    said = []
+    recs = load_recordings([good[0], empty, good[1]], on_warning=said.append)
+    assert [r.name for r in recs] == [str(good[0]), str(good[1])]
+    assert said == [f"{empty} has no labeled frames and is left out; refilm or relabel it to use it"]
+    with pytest.raises(UserError, match=r"lost/labels.csv has no rows; label some frames first"):
+        load_recordings([good[0], empty])  # nobody to tell: refused, not dropped silently
+    with pytest.raises(UserError, match=r"none of the 1 dataset folders holds a labeled frame"):
+        load_recordings([empty], on_warning=said.append)
+
+
 def test_frame_step_keeps_every_nth_row(tmp_path):
     folder = write_recording(tmp_path / "rec", frames=10, seed=0)
     full, every_third = load_recording(folder), load_recording(folder, frame_step=3)

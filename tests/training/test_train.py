@@ -1,4 +1,5 @@
 import csv
+import json
 import os
 import subprocess
 import sys
@@ -91,6 +92,18 @@ def test_bad_dataset_is_refused_naming_the_file(tmp_path, recordings):
     (folder / "views" / "000000.png").unlink()
     with pytest.raises(UserError, match="000000.png does not exist"):
         train(_config((*recordings, str(folder)), tmp_path / "run"))
+
+
+def test_a_folder_without_labels_is_left_out_of_training_with_a_warning(tmp_path, recordings, capsys):
+    folder = write_recording(tmp_path / "lost", frames=3, seed=9)
+    header = (folder / "labels.csv").read_text().splitlines()[0]
+    (folder / "labels.csv").write_text(header + "\n")
+    summary = train(_config((*recordings, str(folder)), tmp_path / "run", epochs=1))
+    assert summary["train_frames"] + summary["val_frames"] == 3 * 16
+    warning = f"warning: {folder} has no labeled frames and is left out; refilm or relabel it to use it"
+    assert warning in capsys.readouterr().err.splitlines()
+    stats = json.loads((tmp_path / "run" / "config.json").read_text())["data_stats"]
+    assert stats["left_out"] == [warning.removeprefix("warning: ")]
 
 
 def test_ddp_with_two_gloo_processes(recordings, tmp_path):

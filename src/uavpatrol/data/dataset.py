@@ -92,7 +92,7 @@ def load_recording(folder, frame_step: int = 1) -> Recording:
                             f"{', '.join(REQUIRED_COLUMNS)}")
         rows = list(reader)[::frame_step]
     if not rows:
-        raise UserError(f"{labels} has no rows; label some frames first")
+        raise EmptyRecording(f"{labels} has no rows; label some frames first", folder)
     frames, views, direction, translation, width = [], [], [], [], []
     for i, row in enumerate(rows, start=2):
         try:
@@ -112,8 +112,21 @@ def load_recording(folder, frame_step: int = 1) -> Recording:
     )
 
 
-def load_recordings(folders, frame_step: int = 1) -> list[Recording]:
-    """Read several folders; UserError for a repeated folder or none at all."""
+class EmptyRecording(UserError):
+    """A labeled folder whose labels.csv has a header but no rows (the labeler lost the walker at once)."""
+
+    def __init__(self, message: str, folder: Path):
+        super().__init__(message)
+        self.folder = folder
+
+
+def load_recordings(folders, frame_step: int = 1, on_warning=None) -> list[Recording]:
+    """Read several folders; UserError for a repeated folder or none at all.
+
+    A folder without labeled frames adds nothing, so it is left out and named through
+    ``on_warning(text)`` rather than refusing the whole set (UserError if every folder is
+    empty, or if ``on_warning`` is None: then nobody would learn that it was left out).
+    """
     folders = [Path(f) for f in folders]
     if not folders:
         raise UserError("no dataset folders given; pass one or more labeled folders with --data")
@@ -123,7 +136,20 @@ def load_recordings(folders, frame_step: int = 1) -> list[Recording]:
         if key in seen:
             raise UserError(f"dataset folder {f} is given twice; give each recording once")
         seen.add(key)
-    return [load_recording(f, frame_step) for f in folders]
+    recordings, empty = [], []
+    for f in folders:
+        try:
+            recordings.append(load_recording(f, frame_step))
+        except EmptyRecording as error:
+            if on_warning is None:
+                raise
+            empty.append(error)
+    if empty and not recordings:
+        raise UserError(f"none of the {len(folders)} dataset folders holds a labeled frame; label some videos "
+                        f"first (or refilm them: `uavpatrol dataset build` names the walks that got no labels)")
+    for error in empty:
+        on_warning(f"{error.folder} has no labeled frames and is left out; refilm or relabel it to use it")
+    return recordings
 
 
 def histogram(values: np.ndarray) -> list[int]:

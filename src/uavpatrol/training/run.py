@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -154,12 +155,19 @@ def _train(config: TrainConfig, ctx: distributed.DistContext) -> dict:
     run_dir = Path(config.out)
     if ctx.is_main:
         run_dir.mkdir(parents=True, exist_ok=True)
-    recordings = load_recordings(config.data, config.frame_step)
+    left_out = []
+
+    def warn(text):
+        left_out.append(text)
+        if ctx.is_main:
+            print(f"warning: {text}", file=sys.stderr, flush=True)
+
+    recordings = load_recordings(config.data, config.frame_step, on_warning=warn)
     if config.val_data:
-        train_recs, val_recs = recordings, load_recordings(config.val_data)
+        train_recs, val_recs = recordings, load_recordings(config.val_data, on_warning=warn)
     else:
         train_recs, val_recs = split_by_recording(recordings, config.val_fraction, config.seed)
-    stats = {"train": data_statistics(train_recs), "validation": data_statistics(val_recs)}
+    stats = {"train": data_statistics(train_recs), "validation": data_statistics(val_recs), "left_out": left_out}
     train_set, val_set = LabeledViews(train_recs), LabeledViews(val_recs)
     if len(train_set) < 2:
         raise UserError("the training set holds fewer than two frames; give more labeled data")
