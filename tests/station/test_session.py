@@ -112,19 +112,24 @@ def test_runtime_instruction_progress_moves_the_marker_it_names():
     assert changes == ["instructions"] * 3
 
 
-def test_a_marker_off_every_junction_of_the_worlds_map_is_warned_about():
+def test_a_marker_near_a_junction_of_the_worlds_map_is_snapped_onto_it_and_one_off_every_junction_warned_about():
     from uavpatrol.sim.roads import Road, RoadNetwork
     from uavpatrol.station.maps import MapView
 
     nodes = {0: (0.0, 0.0), 1: (100.0, 0.0), 2: (-100.0, 0.0), 3: (0.0, 100.0)}  # a T-junction at the origin
     roads = RoadNetwork(nodes, [Road(i, 0, i, np.array([nodes[0], nodes[i]]), 8.0) for i in (1, 2, 3)])
     mission = Mission(map_view=MapView(roads=roads))
-    assert place(mission, "left", 3.0, 4.0) == (True, "instruction #1 left placed at (3, 4) m")  # 5 m: on it
+    # 5 m off: a click beside the junction, put onto it
+    assert place(mission, "left", 3.0, 4.0) == (True, "instruction #1 left placed at (0, 0) m (snapped 5 m onto junction 0)")
+    assert (mission.instruction_views()[0]["x_m"], mission.instruction_views()[0]["y_m"]) == (0.0, 0.0)
     assert place(mission, "right", 20.0, 15.0) == (
         True, "instruction #2 right placed at (20, 15) m; warning: instruction #2 right at (20, 15) m lies 25 m "
               "from the nearest junction (node 0 at (0, 0) m); its turn waits for its point and then follows the "
               "line through it, so place the point on the junction")
+    assert mission.instruction_views()[1]["x_m"] == 20.0  # 25 m off: left where it was put
     ok, text = mission.handle({"type": "instruction_move", "id": 2, "x_m": 0.0, "y_m": -6.0})
-    assert ok and text == "instruction #2 right moved to (0, -6) m"
+    assert ok and text == "instruction #2 right moved to (0, 0) m (snapped 6 m onto junction 0)"
+    ok, text = mission.handle({"type": "instruction_move", "id": 2, "x_m": 0.0, "y_m": 0.0})
+    assert ok and text == "instruction #2 right moved to (0, 0) m"  # on it: nothing to say
     # a map image with no road network says nothing
     assert place(Mission(map_view=MapView()), "left", 500.0, 500.0) == (True, "instruction #1 left placed at (500, 500) m")

@@ -283,20 +283,28 @@ def instruction_placement_warnings(instructions, roads: RoadNetwork,
     return warnings
 
 
-def placement_warning(name: str, point_m, roads: RoadNetwork, max_m: float = JUNCTION_PLACEMENT_M) -> str | None:
-    """Why the map point ``point_m`` (x, y) [m] of the instruction called ``name`` is badly
-    placed, or None: more than ``max_m`` from every junction of ``roads``, its turn waits
-    for the point and the drone is then steered onto the line through it, so a point
-    beside the junction flies the drone beside the road. None for a network without junctions."""
+def nearest_junction(point_m, roads: RoadNetwork) -> tuple[int, tuple[float, float], float] | None:
+    """``(node, (x, y) [m], distance [m])`` of the junction of ``roads`` nearest the point
+    (x, y) [m]; None for a network without junctions."""
     nodes = roads.junctions()
     if not nodes:
         return None
     where = np.array([roads.nodes[n] for n in nodes], float)
     distances = np.linalg.norm(where - np.asarray(point_m, float), axis=1)
     k = int(np.argmin(distances))
-    if distances[k] <= max_m:
+    return int(nodes[k]), (float(where[k][0]), float(where[k][1])), float(distances[k])
+
+
+def placement_warning(name: str, point_m, roads: RoadNetwork, max_m: float = JUNCTION_PLACEMENT_M) -> str | None:
+    """Why the map point ``point_m`` (x, y) [m] of the instruction called ``name`` is badly
+    placed, or None: more than ``max_m`` from every junction of ``roads``, its turn waits
+    for the point and the drone is then steered onto the line through it, so a point
+    beside the junction flies the drone beside the road. None for a network without junctions."""
+    nearest = nearest_junction(point_m, roads)
+    if nearest is None or nearest[2] <= max_m:
         return None
+    node, (jx, jy), distance = nearest
     x, y = point_m
-    return (f"{name} at ({x:.0f}, {y:.0f}) m lies {distances[k]:.0f} m from the nearest "
-            f"junction (node {nodes[k]} at ({where[k][0]:.0f}, {where[k][1]:.0f}) m); its turn waits for its point "
+    return (f"{name} at ({x:.0f}, {y:.0f}) m lies {distance:.0f} m from the nearest "
+            f"junction (node {node} at ({jx:.0f}, {jy:.0f}) m); its turn waits for its point "
             f"and then follows the line through it, so place the point on the junction")

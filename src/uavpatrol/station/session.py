@@ -111,13 +111,13 @@ class Mission:
         with self._lock:
             if len(self._instructions) >= MAX_INSTRUCTIONS:
                 return False, f"at most {MAX_INSTRUCTIONS} instructions; delete some first"
-            ins = MapInstruction(self._next_id, msg["x_m"], msg["y_m"], msg["kind"], msg["radius_m"],
-                                 msg.get("yaw_deg"))
+            (x_m, y_m), snapped = self._snap(msg["x_m"], msg["y_m"])
+            ins = MapInstruction(self._next_id, x_m, y_m, msg["kind"], msg["radius_m"], msg.get("yaw_deg"))
             self._next_id += 1
             self._instructions[ins.id] = ins
             self._send_instruction(ins)
         self.on_change("instructions")
-        return True, f"instruction {ins.label} placed at ({ins.x_m:.0f}, {ins.y_m:.0f}) m" + self._placement(ins)
+        return True, f"instruction {ins.label} placed at ({ins.x_m:.0f}, {ins.y_m:.0f}) m" + snapped + self._placement(ins)
 
     def _instruction_move(self, msg) -> tuple[bool, str]:
         with self._lock:
@@ -126,10 +126,27 @@ class Mission:
                 return False, f"there is no instruction #{msg['id']}"
             if ins.status == "done":
                 return False, f"instruction {ins.label} was already carried out"
-            ins = self._instructions[ins.id] = replace(ins, x_m=msg["x_m"], y_m=msg["y_m"], status="pending")
+            (x_m, y_m), snapped = self._snap(msg["x_m"], msg["y_m"])
+            ins = self._instructions[ins.id] = replace(ins, x_m=x_m, y_m=y_m, status="pending")
             self._resend_all()
         self.on_change("instructions")
-        return True, f"instruction {ins.label} moved to ({ins.x_m:.0f}, {ins.y_m:.0f}) m" + self._placement(ins)
+        return True, f"instruction {ins.label} moved to ({ins.x_m:.0f}, {ins.y_m:.0f}) m" + snapped + self._placement(ins)
+
+    def _snap(self, x_m: float, y_m: float) -> tuple[tuple[float, float], str]:
+        """The marker's point and what was done to it: on a simulator world's map, a point
+        within ``JUNCTION_PLACEMENT_M`` of a junction goes onto the junction (a click lands
+        a few metres beside it, and the turn waits for the point and then follows the line
+        through it), said as ``" (snapped N m onto junction K)"``; elsewhere it stays."""
+        roads = getattr(self.map, "roads", None)
+        if roads is None:
+            return (x_m, y_m), ""
+        from uavpatrol.patrol.route import JUNCTION_PLACEMENT_M, nearest_junction
+
+        nearest = nearest_junction((x_m, y_m), roads)
+        if nearest is None or nearest[2] > JUNCTION_PLACEMENT_M or nearest[2] == 0.0:
+            return (x_m, y_m), ""
+        node, point, distance = nearest
+        return point, f" (snapped {distance:.0f} m onto junction {node})"
 
     def _placement(self, ins: MapInstruction) -> str:
         """``"; warning: ..."`` when the map is a simulator world's and the marker lies off
