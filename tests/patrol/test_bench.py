@@ -24,8 +24,21 @@ def test_summary_and_table():
     assert s["completed_all_followed"] == 0.25 and s["completed"] == 0.5 and s["failed_runs"] == 1
     assert (s["instructions_followed"], s["instructions_total"]) == (8, 9)
     table = table_markdown({"x": s}, [1000, 1001, 1002, 1003])
-    assert "| x | 80.0% | 70.0% | 25% | 8/9 | 1.0 | 1000 |" in table
+    assert s["completed_all_followed_count"] == 1 and s["completed_all_followed_ci95"] == pytest.approx(
+        [0.0455861, 0.6993639], abs=1e-7)
+    assert "| x | 80.0% | 70.0% | 25% (1/4; 95% CI 5-70%) | 8/9 | 1.0 | 1000 |" in table
     assert "| paper: UAVPatrolNet (real flight) | 86.6% | 80.7% |" in table
+
+
+def test_wilson_interval_of_a_route_completion_rate():
+    from uavpatrol.patrol.bench import wilson_interval
+
+    # 16 of 20: p = 0.8, z = 1.96 -> centre 0.89604 / 1.19208, half-width 1.96 * sqrt(0.010401) / 1.19208
+    assert wilson_interval(16, 20) == pytest.approx((0.5839783, 0.9193436), abs=1e-7)
+    assert wilson_interval(19, 20) == pytest.approx((0.7638641, 0.9911188), abs=1e-7)  # the 95 %
+    assert wilson_interval(0, 20)[0] == 0.0 and wilson_interval(20, 20)[1] == 1.0
+    with pytest.raises(ValueError, match="0 <= successes <= trials"):
+        wilson_interval(3, 2)
 
 
 def test_held_out_and_tuning_worlds_are_kept_apart(tmp_path):

@@ -11,6 +11,8 @@ networks with the road-edge refinement of :mod:`uavpatrol.models.road_edges` unl
 
 from __future__ import annotations
 
+import math
+
 import re
 from pathlib import Path
 
@@ -46,6 +48,23 @@ def parse_models(items: list[str] | None) -> dict[str, str]:
     return models
 
 
+def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval (z = 1.96: 95 %) of a success rate, as fractions in [0, 1].
+
+    With 20 routes a rate is only known to a few tens of per cent (16 of 20: 58-92 %), so
+    the table gives the interval beside the rate. ValueError for ``trials`` < 1 or a count
+    outside ``0..trials``.
+    """
+    if trials < 1 or not 0 <= successes <= trials:
+        raise ValueError(f"need 0 <= successes <= trials and trials >= 1, got {successes} of {trials}")
+    p = successes / trials
+    z2 = z * z
+    denominator = 1.0 + z2 / trials
+    centre = (p + z2 / (2 * trials)) / denominator
+    half = z * math.sqrt(p * (1 - p) / trials + z2 / (4 * trials * trials)) / denominator
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
 def summarise(reports: list[dict]) -> dict:
     """Means over a policy's patrols (failed runs count as not completed)."""
     flown = [r for r in reports if "error" not in r]
@@ -55,6 +74,8 @@ def summarise(reports: list[dict]) -> dict:
         "direction_score": float(np.mean([r["direction_score"] for r in flown])) if flown else float("nan"),
         "translation_score": float(np.mean([r["translation_score"] for r in flown])) if flown else float("nan"),
         "completed_all_followed": float(np.sum(perfect) / max(len(reports), 1)),
+        "completed_all_followed_count": int(np.sum(perfect)),
+        "completed_all_followed_ci95": list(wilson_interval(int(np.sum(perfect)), len(reports))) if reports else None,
         "completed": float(np.sum([r["completed"] for r in flown]) / max(len(reports), 1)),
         "instructions_followed": int(sum(r["instructions_followed"] for r in flown)),
         "instructions_total": int(sum(r["instructions_total"] for r in flown)),
@@ -72,11 +93,18 @@ def table_markdown(summary: dict[str, dict], worlds: list[int]) -> str:
              "instructions followed | off road [s] | distance [m] |", "|---|---|---|---|---|---|---|"]
     for name, s in summary.items():
         lines.append(f"| {name} | {s['direction_score']:.1%} | {s['translation_score']:.1%} | "
-                     f"{s['completed_all_followed']:.0%} | {s['instructions_followed']}/{s['instructions_total']} | "
+                     f"{_rate_cell(s)} | {s['instructions_followed']}/{s['instructions_total']} | "
                      f"{s['off_road_s']:.1f} | {s['distance_m']:.0f} |")
     for name, d, t in PAPER_ROWS:
         lines.append(f"| {name} | {d:.1%} | {t:.1%} | - | - | - | - |")
     return "\n".join(lines)
+
+
+def _rate_cell(s: dict) -> str:
+    """``80% (16/20; 95% CI 58-92%)``: the rate, the count, and what 20 routes can tell."""
+    low, high = s["completed_all_followed_ci95"]
+    return (f"{s['completed_all_followed']:.0%} ({s['completed_all_followed_count']}/{s['patrols']}; "
+            f"95% CI {100 * low:.0f}-{high:.0%})")
 
 
 NETWORK_ONLY_SUFFIX = " (network only)"
