@@ -67,3 +67,38 @@ def test_edge_refinement_variants_name_the_rows():
     assert file_stem("uavpatrolnet (network only)") == "uavpatrolnet-network-only"
     with pytest.raises(UserError, match="on, off, both"):
         policy_variants(models, "sometimes")
+
+
+def test_flight_seeds_of_the_gps_noise_draws():
+    from uavpatrol.patrol.bench import flight_seed, run_file_name
+
+    assert [flight_seed(905, k) for k in range(3)] == [905, 100908, 200911]
+    assert run_file_name("uavpatrolnet (network only)", 0) == "uavpatrolnet-network-only.json"
+    assert run_file_name("oracle", 2) == "oracle-noise2.json"
+    with pytest.raises(ValueError, match=">= 0"):
+        flight_seed(905, -1)
+
+
+def test_bench_flies_each_route_under_several_noise_draws_in_parallel_processes(tmp_path):
+    import json
+
+    from uavpatrol.patrol.bench import patrol_bench
+
+    with pytest.raises(UserError, match="--noise-seeds must be at least 1"):
+        patrol_bench({"oracle": "oracle"}, 1, 900, tmp_path, progress=False, tuning=True, noise_seeds=0)
+    with pytest.raises(UserError, match="--jobs must be at least 1"):
+        patrol_bench({"oracle": "oracle"}, 1, 900, tmp_path, progress=False, tuning=True, jobs=0)
+    table = patrol_bench({"oracle": "oracle"}, 1, 900, tmp_path, progress=False, tuning=True, noise_seeds=2, jobs=2)
+    assert "1 tuning worlds (seeds 900-900) x 2 draws of GPS noise (2 patrols per policy)" in table
+    first = json.loads((tmp_path / "runs" / "procedural-900" / "oracle.json").read_text())
+    second = json.loads((tmp_path / "runs" / "procedural-900" / "oracle-noise1.json").read_text())
+    assert (first["seed"], first["noise_index"]) == (900, 0) and (second["seed"], second["noise_index"]) == (100903, 1)
+    # another draw of GPS noise moves the instruction zones the controller sees, so the flight differs
+    assert (first["distance_m"], first["direction_score"]) != (second["distance_m"], second["direction_score"])
+    saved = json.loads((tmp_path / "table.json").read_text())
+    assert saved["noise_seeds"] == 2 and saved["flight_seeds"] == [[900, 100903]]
+    s = saved["summary"]["oracle"]
+    assert s["patrols"] == 2 and s["instructions_total"] == 6
+    completed = sum(r["completed"] and r["instructions_followed"] == 3 for r in (first, second))
+    assert s["completed_all_followed_count"] == completed
+    assert s["direction_score"] == pytest.approx((first["direction_score"] + second["direction_score"]) / 2)

@@ -52,6 +52,11 @@ def register(subparsers) -> None:
     bench.add_argument("--edge-refinement", choices=("on", "off", "both"), default="on",
                        help="the networks with the road-edge refinement (on, default), without it (off), or "
                             "both, side by side (each network twice: twice the time)")
+    bench.add_argument("--noise-seeds", type=int, default=1, metavar="K",
+                       help="fly every route K times, each under its own draw of GPS noise (default 1); "
+                            "one draw per route leaves the completion rate to luck")
+    bench.add_argument("--jobs", type=int, default=1, metavar="N",
+                       help="worlds flown at once, one process each (default 1; 2 on a 2-core machine)")
     bench.set_defaults(handler=run_bench)
 
 
@@ -85,7 +90,8 @@ def run_bench(args: argparse.Namespace) -> int:
     from uavpatrol.patrol.bench import parse_models, patrol_bench
 
     table = patrol_bench(parse_models(args.models), args.worlds, args.first_seed, args.out, threads=args.threads,
-                         tuning=args.tuning, edge_refinement=args.edge_refinement)
+                         tuning=args.tuning, edge_refinement=args.edge_refinement,
+                         noise_seeds=args.noise_seeds, jobs=args.jobs)
     print(table)
     print(f"written to {args.out}")
     return 0

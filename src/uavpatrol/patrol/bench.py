@@ -7,12 +7,18 @@ networks with the road-edge refinement of :mod:`uavpatrol.models.road_edges` unl
 ``--edge-refinement off`` (``both``: a second row per network without it). Writes
 ``OUT/runs/<world>/<policy>.json`` (each patrol's report), ``OUT/table.md`` and
 ``OUT/table.json``.
+
+``--noise-seeds K`` flies every route K times, each under its own draw of GPS noise
+(:func:`flight_seed`): one draw per route decides a route's outcome by luck more often
+than one would think (the shipped controller, tuned on the first draw of tuning worlds
+900-979, completed 64 of those 80 routes but 62 and 59 under two other draws). ``--jobs
+N`` flies N worlds at once in N processes (one per core).
 """
 
 from __future__ import annotations
 
 import math
-
+import multiprocessing
 import re
 from pathlib import Path
 
@@ -30,6 +36,22 @@ PAPER_ROWS = [("paper: UAVPatrolNet (real flight)", 0.866, 0.807), ("paper: pilo
 
 HELD_OUT_FIRST_SEED = 1000
 """World seeds from here up are held out: never trained or tuned on."""
+NOISE_SEED_STRIDE = 100003
+"""Flight seeds of a route's later GPS-noise draws step by this prime (:func:`flight_seed`)."""
+
+
+def flight_seed(world_seed: int, noise_index: int) -> int:
+    """The env's seed (its GPS noise) for flight ``noise_index`` (0, 1, ...) of a world's route:
+    the world's own seed for the first, so that a one-draw bench flies what it always
+    flew, then ``world_seed + 100003 * noise_index``. ValueError for a negative index."""
+    if noise_index < 0:
+        raise ValueError(f"noise_index must be >= 0, got {noise_index}")
+    return world_seed + NOISE_SEED_STRIDE * noise_index
+
+
+def run_file_name(name: str, noise_index: int) -> str:
+    """``OUT/runs/<world>/`` file of one flight: ``uavpatrolnet.json``, then ``uavpatrolnet-noise1.json`` ..."""
+    return f"{file_stem(name)}{f'-noise{noise_index}' if noise_index else ''}.json"
 
 
 def parse_models(items: list[str] | None) -> dict[str, str]:
@@ -85,9 +107,11 @@ def summarise(reports: list[dict]) -> dict:
     }
 
 
-def table_markdown(summary: dict[str, dict], worlds: list[int]) -> str:
+def table_markdown(summary: dict[str, dict], worlds: list[int], noise_seeds: int = 1) -> str:
     kind = "held-out" if worlds[0] >= HELD_OUT_FIRST_SEED else "tuning"
-    lines = [f"Closed-loop patrols on {len(worlds)} {kind} worlds (seeds {worlds[0]}-{worlds[-1]}), "
+    draws = (f" x {noise_seeds} draws of GPS noise ({len(worlds) * noise_seeds} patrols per policy)"
+             if noise_seeds > 1 else "")
+    lines = [f"Closed-loop patrols on {len(worlds)} {kind} worlds (seeds {worlds[0]}-{worlds[-1]}){draws}, "
              "1 km routes with 3 instructions, 60 m, GPS noise on.", "",
              "| policy | direction score | translation score | completed, every instruction followed | "
              "instructions followed | off road [s] | distance [m] |", "|---|---|---|---|---|---|---|"]
@@ -138,17 +162,42 @@ def file_stem(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "-", name).strip("-") or "policy"
 
 
+def _fly_world(task: tuple) -> tuple[str, list[tuple[str, dict]]]:
+    """Every policy variant on one world's route under one GPS-noise draw: (world name, [(row name, report)])."""
+    from uavpatrol.sim.world import load_world
+
+    seed, noise_index, variants, threads = task
+    world = load_world(seed)
+    route = load_route("auto", world, seed)
+    results = []
+    for name, (spec, edges) in variants.items():
+        policy = load_policy(spec, world, threads, edges)
+        try:
+            report = fly(world, policy, route, list(route.instructions), [], ControllerConfig(), EnvConfig(),
+                         flight_seed(seed, noise_index)).report
+        except (RuntimeError, ValueError) as exc:
+            report = {"error": f"{type(exc).__name__}: {exc}"}
+        report["model"] = {"name": name, "spec": spec, "edge_refinement": None if edges is None else edges.to_dict()}
+        report["noise_index"] = noise_index
+        results.append((name, report))
+    return world.name, results
+
+
 def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path, threads: int | None = None,
-                 progress: bool = True, tuning: bool = False, edge_refinement: str = "on") -> str:
-    """Fly every model on every world; returns the markdown table (also written to ``out``).
+                 progress: bool = True, tuning: bool = False, edge_refinement: str = "on",
+                 noise_seeds: int = 1, jobs: int = 1) -> str:
+    """Fly every model on every world (``noise_seeds`` times each, under as many draws of
+    GPS noise), ``jobs`` worlds at once; returns the markdown table (also written to ``out``).
 
     Seeds from :data:`HELD_OUT_FIRST_SEED` up are held out for evaluation; ``tuning``
     instead requires every seed to lie below it (worlds for tuning controllers and views).
     """
-    from uavpatrol.sim.world import load_world
-
     if worlds < 1:
         raise UserError(f"--worlds must be at least 1, got {worlds}")
+    if noise_seeds < 1:
+        raise UserError(f"--noise-seeds must be at least 1, got {noise_seeds}")
+    if jobs < 1:
+        raise UserError(f"--jobs must be at least 1, got {jobs}")
     if tuning and first_seed + worlds > HELD_OUT_FIRST_SEED:
         raise UserError(f"--tuning worlds must lie below seed {HELD_OUT_FIRST_SEED} (held out); "
                         f"seeds {first_seed}-{first_seed + worlds - 1} reach into them")
@@ -158,34 +207,44 @@ def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path
     variants = policy_variants(models, edge_refinement)
     out = Path(out)
     seeds = list(range(first_seed, first_seed + worlds))
-    reports: dict[str, list[dict]] = {name: [] for name in variants}
-    controller_config, env_config = ControllerConfig(), EnvConfig()
+    tasks = [(seed, k, variants, threads) for k in range(noise_seeds) for seed in seeds]
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(seeds) * len(variants), unit="patrol", desc="patrol-bench")
-    for seed in seeds:
-        world = load_world(seed)
-        route = load_route("auto", world, seed)
-        for name, (spec, edges) in variants.items():
-            policy = load_policy(spec, world, threads, edges)
-            try:
-                report = fly(world, policy, route, list(route.instructions), [], controller_config, env_config,
-                             seed).report
-            except (RuntimeError, ValueError) as exc:
-                report = {"error": f"{type(exc).__name__}: {exc}"}
-            report["model"] = {"name": name, "spec": spec, "edge_refinement": None if edges is None else edges.to_dict()}
-            reports[name].append(report)
-            atomic_write_json(out / "runs" / world.name / f"{file_stem(name)}.json", report)
-            if bar is not None:
-                bar.update(1)
+        bar = tqdm(total=len(tasks) * len(variants), unit="patrol", desc="patrol-bench")
+    flown: dict[tuple[int, int], list[tuple[str, dict]]] = {}
+
+    def keep(task, world_and_results):
+        world_name, results = world_and_results
+        flown[task[:2]] = results
+        for name, report in results:
+            atomic_write_json(out / "runs" / world_name / run_file_name(name, task[1]), report)
+        if bar is not None:
+            bar.update(len(results))
+
+    if jobs == 1 or len(tasks) == 1:
+        for task in tasks:
+            keep(task, _fly_world(task))
+    else:
+        # spawn, not fork: a forked copy of a process that already holds ONNX Runtime's
+        # thread pools (a test run, the station) can hang
+        with multiprocessing.get_context("spawn").Pool(min(jobs, len(tasks))) as pool:
+            for task, results in zip(tasks, pool.imap(_fly_world, tasks)):
+                keep(task, results)
     if bar is not None:
         bar.close()
+    reports: dict[str, list[dict]] = {name: [] for name in variants}
+    for task in tasks:
+        for name, report in flown[task[:2]]:
+            reports[name].append(report)
     summary = {name: summarise(r) for name, r in reports.items()}
-    table = table_markdown(summary, seeds)
+    table = table_markdown(summary, seeds, noise_seeds)
     atomic_write_text(out / "table.md", table + "\n")
-    atomic_write_json(out / "table.json", {"worlds": seeds, "models": models, "edge_refinement": edge_refinement,
+    atomic_write_json(out / "table.json", {"worlds": seeds, "noise_seeds": noise_seeds,
+                                           "flight_seeds": [[flight_seed(s, k) for k in range(noise_seeds)]
+                                                            for s in seeds],
+                                           "models": models, "edge_refinement": edge_refinement,
                                            "summary": summary,
                                            "paper": [{"name": n, "direction_score": d, "translation_score": t}
                                                      for n, d, t in PAPER_ROWS]})
