@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduces the models shipped in src/uavpatrol/assets (see docs/model-card.md):
 # simulator footage -> auto-labels (never simulator truth) -> UAVPatrolNet and the baselines.
-# About 4 hours on a 2-core CPU (data ~40 min, UPN+DroNet ~2.5 h, TrailNet ~40 min). Every
+# About 5 hours on a 2-core CPU (data ~1 h, UPN+DroNet ~2.5 h, UPN stage 3 ~13 min, TrailNet ~40 min). Every
 # step resumes when run again. TrailNet is still the earlier run on the first 18 recordings.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -36,16 +36,31 @@ $U train --data "${DATA[@]}" --model dronet --init runs/models2/dronet/last.pt \
     --out runs/models2/dronet-rot "${STAGE2[@]}" &
 wait
 
+# UAVPatrolNet stage 3 (shipped since session 10): 32 walks that start 5-20 m before a sharp
+# bend (seeds 300-331) and 24 junction walks that go straight on wherever a road does (seeds
+# 340-363; world 342's walk gets no labels and train leaves it out with a warning), then 3
+# epochs (cosine from 2.5e-4) from stage 2's weights on all the recordings.
+$U dataset build --worlds 300-331 --frames 600 --bends --seed 300 --altitudes 50,60,70,60 --pitches 0,0,0,15 \
+    --out runs/data/train-b
+$U dataset build --worlds 340-363 --frames 600 --junctions --straight-on --seed 340 --altitudes 50,60,70,60 \
+    --pitches 0,0,0,15 --out runs/data/train-s
+$U train --data "${DATA[@]}" runs/data/train-b/*/labeled runs/data/train-s/*/labeled --model uavpatrolnet \
+    --init runs/models2/uavpatrolnet-rot/best.pt --out runs/models5/upn-bends-straight --batch-size 32 \
+    --val-fraction 0.15 --frame-step 2 --epochs 3 --lr 2.5e-4 --lr-schedule cosine --balance 0.5 \
+    --max-rotation 12 --threads 2 --seed 2 --no-progress
+
 # TrailNet diverged at lr 1e-3 after epoch 2; its best (epoch 2) is fine-tuned at 3e-4.
 $U train --data runs/data/train/*/labeled --model trailnet --out runs/models/trailnet \
     --epochs 2 --lr 1e-3 --frame-step 3 --threads 1 --seed 0 "${COMMON[@]}"
 $U train --data runs/data/train/*/labeled --model trailnet --init runs/models/trailnet --out runs/models/trailnet-ft \
     --epochs 5 --lr 3e-4 --frame-step 3 --threads 1 --seed 1 "${COMMON[@]}"
 
-for m in uavpatrolnet dronet; do
-  $U export --model runs/models2/$m-rot --out src/uavpatrol/assets/$m.onnx
-done
+$U export --model runs/models5/upn-bends-straight --out src/uavpatrol/assets/uavpatrolnet.onnx
+$U export --model runs/models2/dronet-rot --out src/uavpatrol/assets/dronet.onnx
 $U export --model runs/models/trailnet-ft --out src/uavpatrol/assets/trailnet.onnx
-cp runs/models2/uavpatrolnet-rot/best.pt src/uavpatrol/assets/uavpatrolnet.pt
-$U evaluate --data runs/data/test/*/labeled --models runs/models2/uavpatrolnet-rot runs/models2/dronet-rot \
+# the weights for `train --init`, without the optimizer's state (a third of the size)
+.venv/bin/python -c "from uavpatrol.training.checkpoint import read_checkpoint, save_checkpoint; \
+c = read_checkpoint('runs/models5/upn-bends-straight/best.pt'); c.pop('optimizer_state', None); \
+save_checkpoint('src/uavpatrol/assets/uavpatrolnet.pt', c)"
+$U evaluate --data runs/data/test/*/labeled --models runs/models5/upn-bends-straight runs/models2/dronet-rot \
     runs/models/trailnet-ft --out runs/eval --overlays 4
