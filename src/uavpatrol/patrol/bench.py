@@ -183,6 +183,11 @@ def _fly_world(task: tuple) -> tuple[str, list[tuple[str, dict]]]:
     return world.name, results
 
 
+def _fly_task(task: tuple) -> tuple[tuple, tuple[str, list[tuple[str, dict]]]]:
+    """:func:`_fly_world` with its task beside the result, for results out of order."""
+    return task, _fly_world(task)
+
+
 def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path, threads: int | None = None,
                  progress: bool = True, tuning: bool = False, edge_refinement: str = "on",
                  noise_seeds: int = 1, jobs: int = 1) -> str:
@@ -229,8 +234,9 @@ def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path
     else:
         # spawn, not fork: a forked copy of a process that already holds ONNX Runtime's
         # thread pools (a test run, the station) can hang
+        # results as they come (the bar moves with them); the table keeps the tasks' order
         with multiprocessing.get_context("spawn").Pool(min(jobs, len(tasks))) as pool:
-            for task, results in zip(tasks, pool.imap(_fly_world, tasks)):
+            for task, results in pool.imap_unordered(_fly_task, tasks):
                 keep(task, results)
     if bar is not None:
         bar.close()
