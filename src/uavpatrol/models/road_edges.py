@@ -20,6 +20,10 @@ gave them, and a model without a translation output (DroNet) is not refined at a
 Bends, turns and junction branches (the larger directions) are the network's alone:
 pulled towards the road under the drone, a bend that the network sees ahead would be
 taken late.
+
+The same call then runs the road-ahead check (:mod:`uavpatrol.models.road_ahead`,
+``road_ahead``; None: off): where the network has lost the road straight ahead but the
+frame shows pavement there, a candidate straight ahead is added.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ import numpy as np
 from uavpatrol.geometry.conventions import DIRECTION_FULL_SCALE_RAD
 from uavpatrol.models.decode import Prediction
 from uavpatrol.models.mixture import Mixture
+from uavpatrol.models.road_ahead import RoadAheadConfig, check_road_ahead
 
 
 @dataclass(frozen=True)
@@ -58,6 +63,8 @@ class EdgeRefinementConfig:
     """Only components with ``|mean|`` at most this (normalised; 0.12 = 10.8 deg) are refined."""
     min_peak_ratio: float = 2.0
     """The peak must be at least this many times the histogram's mean to be trusted."""
+    road_ahead: RoadAheadConfig | None = RoadAheadConfig()
+    """The road-ahead check run after the edges (None: off)."""
 
     def __post_init__(self):
         checks = (
@@ -166,16 +173,20 @@ def refine_direction(hist: np.ndarray, direction: float, config: EdgeRefinementC
 
 def refine_prediction(frame_bgr: np.ndarray, prediction: Prediction,
                       config: EdgeRefinementConfig | None) -> Prediction:
-    """``prediction`` with its near-straight components moved onto the frame's road edges
-    (``config`` None: the network's own, unchanged).
+    """``prediction`` with its near-straight components moved onto the frame's road edges,
+    then the road-ahead check (``config`` None: the network's own, unchanged).
 
-    A prediction without a translation (DroNet) is returned as it is: the refinement aligns
+    A prediction without a translation (DroNet) keeps its directions: the edge refinement aligns
     the heading with the road but takes out the network's slight pull towards the road's
     centre, and without a sideways command nothing else brings the drone back (DroNet on
     tuning worlds 900-939: 18 of 40 routes completed without, 15 with the refinement).
     """
     if config is None:
         return prediction
+    return check_road_ahead(frame_bgr, _refine_on_edges(frame_bgr, prediction, config), config.road_ahead)
+
+
+def _refine_on_edges(frame_bgr: np.ndarray, prediction: Prediction, config: EdgeRefinementConfig) -> Prediction:
     means = np.asarray(prediction.mixture.means, np.float64)
     if prediction.translation is None or not np.any(np.abs(means) <= config.max_direction):
         return prediction
