@@ -2,11 +2,11 @@
 say whether it goes on. Pure computation on one frame array (OpenCV colour conversion), no I/O.
 
 Why: at a junction passed without an instruction the route goes straight on, yet the
-network often sees only the side branch there (the walkers it learned from turn into
-branches far more often than the few straight-on walks show it going across). At a sharp
-corner of one road its output looks the same: the road ahead ends, a branch to the side
-appears. On tuning worlds 900-979 (two fresh draws of GPS noise, 160 patrols) 14 of the
-30 failed patrols left the route at such a junction, 11 at such a corner; a controller
+network often sees only the side branch there (perhaps because most of the junction
+walks it learned from turn). At a sharp corner of one road its output looks the same: the
+road ahead ends, a branch to the side appears. On tuning worlds 900-979 (two fresh draws
+of GPS noise, 160 patrols) 14 of the 30 failed patrols left the route at such a junction,
+11 far from any junction (at sharp corners, in the five looked at); a controller
 that flies on straight for 10 m whenever the road ahead drops out fixed 15 and broke 15
 others, at the corners (docs/benchmarks.md, session 11). The frame tells the two apart:
 along the strip of ground straight ahead of the drone a junction shows pavement (grey:
