@@ -16,7 +16,7 @@ positive = left of image-up). :func:`refine_prediction` moves each mixture compo
 that points nearly straight ahead (``|mean| <= max_direction``) onto the highest peak
 within ``gate_rad`` of it, when that peak stands out (``peak / mean >= min_peak_ratio``);
 the component's weight, the other components and the translation stay as the network
-gave them, and a model without a translation output (DroNet) is not refined at all.
+gave them, and a model without a translation output (DroNet) gets no edge refinement.
 Bends, turns and junction branches (the larger directions) are the network's alone:
 pulled towards the road under the drone, a bend that the network sees ahead would be
 taken late.
