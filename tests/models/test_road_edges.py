@@ -140,7 +140,10 @@ def test_bad_config_and_bad_frames_are_refused():
 
 def test_the_patrol_policy_refines_the_shipped_network_on_a_straight_road():
     """The shipped network through the patrol's ModelPolicy, with and without the refinement,
-    on world 7 flown 5 deg off a straight road's heading."""
+    on world 7 flown 5 deg off a straight road's heading (one network run: the mirror
+    averaging has its own tests in test_flight_prediction.py)."""
+    import dataclasses
+
     from uavpatrol.cli.predict import DEFAULT_MODEL
     from uavpatrol.models.predictor import Predictor
     from uavpatrol.patrol.runner import ModelPolicy
@@ -153,7 +156,7 @@ def test_the_patrol_policy_refines_the_shipped_network_on_a_straight_road():
     frame = render_frame(world, CameraIntrinsics.from_hfov(400, 225, 70.0), pose)
     predictor = Predictor.load(DEFAULT_MODEL, intra_op_threads=1)
     raw = ModelPolicy(predictor, edges=None).predict(frame, pose)
-    refined = ModelPolicy(predictor, edges=CONFIG).predict(frame, pose)
+    refined = ModelPolicy(predictor, edges=dataclasses.replace(CONFIG, mirror_average=False)).predict(frame, pose)
     truth = 5.0 / 90.0
     near = np.abs(raw.mixture.means) <= CONFIG.max_direction
     assert near.any()

@@ -2,7 +2,8 @@
 
 Each timed step is what the patrol runner does every 100 ms: the policy's prediction for a
 400x225 simulator frame (flight view cut, preprocessing, ONNX Runtime, decoding, the
-road-edge refinement of :mod:`uavpatrol.models.road_edges`), then the controller's
+frame's mirror image run in the same batch and averaged in, the road-edge refinement and
+road-ahead check: :func:`uavpatrol.models.flight_prediction.flight_prediction`), then the controller's
 decision (candidates, instructions, safety). The model is the one given, else
 the shipped model if present, else UAVPatrolNet at the paper's size with random weights
 (latency does not depend on the weights). Frames come from the simulator env over world 0
@@ -44,6 +45,7 @@ def run(args):
     from uavpatrol.models import registry
     from uavpatrol.models.onnx_export import export_onnx
     from uavpatrol.models.predictor import Predictor
+    from uavpatrol.models.flight_prediction import flight_prediction
     from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, refine_prediction
     from uavpatrol.sim.env import EnvConfig, PatrolEnv
     from uavpatrol.sim.world import load_world
@@ -66,22 +68,26 @@ def run(args):
         controller = PatrolController(ControllerConfig())
         controller.handle("start")
         controller.handle(Button.LEFT)
-        steps, total, control, edges = args.control_steps, [], [], []
+        steps, total, control = args.control_steps, [], []
         for i in range(steps + 20):
             now = 0.1 * i
             telemetry = Telemetry(now, (info["pose"]["x_m"], info["pose"]["y_m"]), 0.01 * i)
             frame = frames[i % len(frames)]
             tic = time.perf_counter()
-            prediction = predictor.predict_frames([frame])[0]
-            net = time.perf_counter()
-            prediction = refine_prediction(frame, prediction, DEFAULT_EDGE_REFINEMENT)
+            prediction = flight_prediction(predictor, frame, DEFAULT_EDGE_REFINEMENT)
             mid = time.perf_counter()
             controller.step(telemetry, prediction, now)
             toc = time.perf_counter()
             if i >= 20:  # warm-up
                 total.append((toc - tic) * 1e3)
-                edges.append((mid - net) * 1e3)
                 control.append((toc - mid) * 1e3)
+        # the refinement's own share, timed apart on the network's answers to the same frames
+        raw = [predictor.predict_frames([frame])[0] for frame in frames]
+        edges = []
+        for i in range(steps):
+            tic = time.perf_counter()
+            refine_prediction(frames[i % len(frames)], raw[i % len(frames)], DEFAULT_EDGE_REFINEMENT)
+            edges.append((time.perf_counter() - tic) * 1e3)
     p50, p99 = _percentiles(total)
     c50, c99 = _percentiles(control)
     e50, e99 = _percentiles(edges)
@@ -89,7 +95,7 @@ def run(args):
     rows = [
         (f"control step (frame in, command out), {label}", f"p50 {p50:.2f} ms, p99 {p99:.2f} ms",
          f"p99 <= {TARGET_P99_MS:.0f} ms ({verdict}); 100 ms period at 10 Hz"),
-        ("road-edge refinement alone", f"p50 {e50:.3f} ms, p99 {e99:.3f} ms", "part of it"),
+        ("road-edge refinement and road-ahead check alone", f"p50 {e50:.3f} ms, p99 {e99:.3f} ms", "part of it"),
         ("controller alone (candidates, instructions, safety)", f"p50 {c50:.3f} ms, p99 {c99:.3f} ms", "part of it"),
     ]
     notes = [f"{steps} steps after 20 warm-up, {args.control_threads} ONNX Runtime thread(s), 400x225 frames "

@@ -65,6 +65,9 @@ class EdgeRefinementConfig:
     """The peak must be at least this many times the histogram's mean to be trusted."""
     road_ahead: RoadAheadConfig | None = RoadAheadConfig()
     """The road-ahead check run after the edges (None: off)."""
+    mirror_average: bool = True
+    """Before refining, average the network's answer with its answer on the mirrored frame
+    (:func:`uavpatrol.models.flight_prediction.flight_prediction`; two network runs a frame)."""
 
     def __post_init__(self):
         checks = (

@@ -32,7 +32,8 @@ from uavpatrol.control.oracle import OraclePolicy
 from uavpatrol.control.state_machine import PatrolEvent, PatrolState
 from uavpatrol.geometry.camera import CameraPose
 from uavpatrol.models.decode import Prediction
-from uavpatrol.models.road_edges import EdgeRefinementConfig, refine_prediction
+from uavpatrol.models.flight_prediction import flight_prediction
+from uavpatrol.models.road_edges import EdgeRefinementConfig
 from uavpatrol.patrol.route import Route, RouteProgress
 from uavpatrol.patrol.scores import frame_scores
 from uavpatrol.sim.env import PatrolEnv, StartPose
@@ -56,7 +57,7 @@ class ModelPolicy:
         self.edges = edges
 
     def predict(self, frame_bgr: np.ndarray, pose: CameraPose) -> Prediction:
-        return refine_prediction(frame_bgr, self.predictor.predict_frames([frame_bgr])[0], self.edges)
+        return flight_prediction(self.predictor, frame_bgr, self.edges)
 
 
 class TruthPolicy:

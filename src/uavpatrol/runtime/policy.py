@@ -20,7 +20,8 @@ from typing import Protocol
 import numpy as np
 
 from uavpatrol.models.decode import Prediction
-from uavpatrol.models.road_edges import EdgeRefinementConfig, refine_prediction
+from uavpatrol.models.flight_prediction import flight_prediction
+from uavpatrol.models.road_edges import EdgeRefinementConfig
 from uavpatrol.runtime.messages import Telemetry
 
 
@@ -39,7 +40,7 @@ class ModelPolicy:
         self.edges = edges
 
     def predict(self, image_bgr: np.ndarray, telemetry: Telemetry | None) -> Prediction:
-        return refine_prediction(image_bgr, self.predictor.predict_frames([image_bgr])[0], self.edges)
+        return flight_prediction(self.predictor, image_bgr, self.edges)
 
 
 class TelemetryOraclePolicy:
