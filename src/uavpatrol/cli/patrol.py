@@ -32,8 +32,9 @@ def register(subparsers) -> None:
     parser.add_argument("--threads", type=int, default=1, help="ONNX Runtime threads (default 1)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--no-edge-refinement", action="store_true",
-                        help="fly the network's directions as they are, without the road-edge refinement "
-                             "and the road-ahead check (uavpatrol.models.road_edges, road_ahead)")
+                        help="fly the network's directions as they are: one network run a frame, without the "
+                             "mirror averaging, the road-edge refinement and the road-ahead check "
+                             "(uavpatrol.models.flight_prediction, road_edges, road_ahead)")
     parser.set_defaults(handler=run)
 
     bench = subparsers.add_parser(
@@ -50,7 +51,7 @@ def register(subparsers) -> None:
     bench.add_argument("--out", type=Path, default=Path("runs/patrol-bench"), help="output folder")
     bench.add_argument("--threads", type=int, default=1, help="ONNX Runtime threads (default 1)")
     bench.add_argument("--edge-refinement", choices=("on", "off", "both"), default="on",
-                       help="the networks with the road-edge refinement and road-ahead check (on, default), "
+                       help="the networks with mirror averaging, the road-edge refinement and road-ahead check (on, default), "
                             "without them (off), or "
                             "both, side by side (each network twice: twice the time)")
     bench.add_argument("--noise-seeds", type=int, default=1, metavar="K",
