@@ -43,13 +43,10 @@ def flight_prediction(predictor, frame_bgr: np.ndarray, config: EdgeRefinementCo
     (:class:`uavpatrol.models.predictor.Predictor`). ``config`` None: the network's own
     answer on the frame alone; otherwise mirror-averaged when ``config.mirror_average``,
     then :func:`refine_prediction`."""
-    if config is None:
-        return predictor.predict_frames([frame_bgr])[0]
-    if config.mirror_average:
+    if config is not None and config.mirror_average:
         batch = preprocess_frames([frame_bgr])
         batch = np.concatenate([batch, batch[..., ::-1]], axis=0)
-        prediction, mirrored = predictor.predict_batch(np.ascontiguousarray(batch))
-        prediction = mirror_average(prediction, mirrored)
+        prediction = mirror_average(*predictor.predict_batch(np.ascontiguousarray(batch)))
     else:
         prediction = predictor.predict_frames([frame_bgr])[0]
-    return refine_prediction(frame_bgr, prediction, config)
+    return refine_prediction(frame_bgr, prediction, config)   # config None: unchanged
