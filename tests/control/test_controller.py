@@ -366,6 +366,20 @@ def test_a_held_turn_flies_back_onto_the_instructed_line():
     assert step_with(off, AHEAD, yaw=0.0, position=(20.0, 22.0), t=4.0).command.right_mps == pytest.approx(0.0)
 
 
+@pytest.mark.parametrize("weight", [1.0, 0.5, 0.0])
+def test_a_held_turn_weights_the_networks_translation(weight):
+    """On the instructed line (no line term), the network's translation 0.1 (road to the right)
+    asks for 12 m/s x 0.1 = 1.2 m/s right: while the turn's heading is held only ``weight`` of
+    it (after a shallow fork the wide road left behind is what the network centres on), after
+    the hold all of it."""
+    fast = dict(max_lateral_accel_mps2=50.0, max_yaw_accel_rps2=50.0, max_forward_accel_mps2=50.0)
+    controller = turned_east(ControllerConfig(turn_hold_s=6.0, turn_hold_translation_weight=weight, **fast))
+    step = controller.step(Telemetry(4.0, (20.0, 20.0), 0.0), prediction(AHEAD, 0.1), 4.0)
+    assert step.command.right_mps == pytest.approx(1.2 * weight)
+    step = controller.step(Telemetry(9.3, (60.0, 20.0), 0.0), prediction(AHEAD, 0.1), 9.3)
+    assert step.command.right_mps == pytest.approx(1.2)
+
+
 def test_a_plain_left_or_right_turn_holds_no_heading():
     """A map "right" (turn_rad) is only ~90 deg: the branch may lie at 60 deg, so nothing is held."""
     controller = turned_east(ControllerConfig(turn_hold_s=6.0),

@@ -8,7 +8,7 @@ from uavpatrol.errors import UserError
 from uavpatrol.sim.roads import Road, RoadNetwork
 from uavpatrol.geometry.conventions import wrap_angle_rad
 from uavpatrol.sim.navigator import (Leg, Navigator, NavigatorConfig, bend_turn_rad, legs_from_nodes, next_leg,
-                                     random_leg_into, random_route)
+                                     random_leg_into, random_route, side_path_branch)
 
 DT = 1 / 30
 STILL = NavigatorConfig(wander_m=0.0, speed_variation=0.0)
@@ -169,3 +169,43 @@ def test_straight_on_walks_across_a_crossing_where_a_random_walk_turns():
     assert sides == {Leg(1, True), Leg(2, True)}
     with pytest.raises(ValueError, match="straight_on"):
         NavigatorConfig(straight_on=1.5)
+
+
+def _fork_network():
+    """A wide road (12 m) west -> east through node 0 at (0, 0), a 3 m path forking off it to
+    the north-east at 30 deg, a 3 m road leaving to the south-south-west at -110 deg."""
+    nodes = {0: (0.0, 0.0), 1: (-100.0, 0.0), 2: (100.0, 0.0), 3: (100.0 * math.cos(math.pi / 6), 50.0),
+             4: (100.0 * math.cos(math.radians(-110)), 100.0 * math.sin(math.radians(-110)))}
+    roads = [Road(1, 1, 0, np.array([nodes[1], nodes[0]]), 12.0), Road(2, 0, 2, np.array([nodes[0], nodes[2]]), 12.0),
+             Road(3, 0, 3, np.array([nodes[0], nodes[3]]), 3.0, surface="dirt"),
+             Road(4, 0, 4, np.array([nodes[0], nodes[4]]), 3.0)]
+    return RoadNetwork(nodes, roads)
+
+
+def test_side_path_is_the_narrow_shallow_fork_beside_a_wider_road():
+    roads = _fork_network()
+    # arriving from the west along the wide road: the 30 deg path, 4x narrower than the road 30 deg from it
+    assert side_path_branch(roads, Leg(1, True)) == Leg(3, True)
+    # arriving from the south-south-west (heading 70 deg): the path turns 40 deg off, the wide road
+    # east 70 deg; 30 deg apart, so the path is still a fork beside a wider road
+    assert side_path_branch(roads, Leg(4, False)) == Leg(3, True)
+    # arriving from the east (heading west): the path turns 150 deg off, the south road 70: none;
+    # back down the path: the south road turns 40 deg off but no wider road runs within 60 deg of it
+    assert side_path_branch(roads, Leg(2, False)) is None
+    assert side_path_branch(roads, Leg(3, False)) is None
+    # on the cross every arm is 8 m wide: no side paths anywhere
+    cross = cross_network()
+    assert all(side_path_branch(cross, Leg(r.id, f)) is None for r in cross.roads for f in (True, False)
+               if cross.degree(Leg(r.id, f).end_node(cross)) >= 3)
+
+
+def test_side_path_lead_walks_into_the_fork_and_takes_the_path():
+    roads = _fork_network()
+    for seed in range(6):
+        nav = Navigator(roads, STILL, np.random.default_rng(seed), junction_lead_m=(10.0, 30.0), lead_into="side-path")
+        assert nav.path.legs[0] in (Leg(1, True), Leg(4, False))  # the legs into node 0 with a side path
+        assert 10.0 - 1e-9 <= float(np.linalg.norm(nav.state.position_m)) <= 30.0 + 1e-9
+        walk(nav, 40.0)
+        assert nav.path.legs[1] == Leg(3, True)
+        x, y = nav.state.position_m
+        assert y > 5.0 and abs(math.atan2(y, x) - math.pi / 6) < math.radians(3)  # out along the path

@@ -20,8 +20,11 @@ def test_spec_names_and_validation():
     assert RecordingSpec("7", 3, junctions=True, loose_tracking=True).name == "w0007-s003-a60-p0-j-l"
     assert RecordingSpec("7", 3, 600, bends=True).name == "w0007-s003-a60-p0-b"
     assert RecordingSpec("7", 3, junctions=True, straight_on=True).name == "w0007-s003-a60-p0-j-s"
-    with pytest.raises(UserError, match="not both"):
+    assert RecordingSpec("7", 3, 600, side_paths=True).name == "w0007-s003-a60-p0-f"
+    with pytest.raises(UserError, match="only one"):
         RecordingSpec("7", 3, junctions=True, bends=True)
+    with pytest.raises(UserError, match="only one"):
+        RecordingSpec("7", 3, side_paths=True, bends=True)
     with pytest.raises(UserError, match="30 frames"):
         RecordingSpec("7", 0, frames=10)
 

@@ -28,6 +28,9 @@ def register(subparsers) -> None:
     build.add_argument("--bends", action="store_true",
                        help="start each walk 5-20 m before a sharp bend (an L-corner, often where two kinds of "
                             "road meet), so that every recording turns one; use --frames 600")
+    build.add_argument("--side-paths", action="store_true",
+                       help="start each walk 10-30 m before a junction where a narrow path forks off a wider road "
+                            "at a shallow angle (15-60 deg), and walk the path; use --frames 600")
     build.add_argument("--straight-on", action="store_true",
                        help="at junctions the walker goes straight on wherever a road does (footage of crossings "
                             "passed straight, with --junctions)")
@@ -62,7 +65,7 @@ def run_build(args) -> int:
     pitches = itertools.cycle(_floats(args.pitches, "pitches"))
     specs = [RecordingSpec(str(w), args.seed + i, args.frames, next(altitudes), next(pitches),
                            not args.no_photometric, args.keep_video, junctions=args.junctions,
-                           bends=args.bends, straight_on=args.straight_on,
+                           bends=args.bends, straight_on=args.straight_on, side_paths=args.side_paths,
                            loose_tracking=args.loose_tracking)
              for i, w in enumerate(worlds)]
     folders = build_recordings(specs, args.out, args.workers, progress=not args.quiet)

@@ -150,6 +150,10 @@ class ControllerConfig:
     sideways; the user's point and heading say where the new road runs. Tuning worlds
     900-979: routes completed 60 of 80 without, 64 at 0.2, 63 at 0.3 (900-939 at 0.3: 32 -> 35);
     the oracle 80 of 80 either way."""
+    turn_hold_translation_weight: float = 1.0
+    """Weight [0-1] of the network's translation while a turn's heading is held
+    (``turn_hold_s``); the rest of the sideways command is the line's
+    (``turn_hold_line_gain_mps_per_m``)."""
     turn_commit_direction: float = 0.5
     """Largest normalised direction (0.5 = 45 deg) steered while committed to a turn."""
     junction_min_frames: int = 3
@@ -190,6 +194,7 @@ class ControllerConfig:
         check("turn_hold_s", self.turn_hold_s >= 0, ">= 0 s")
         check("turn_hold_rad", 0 < self.turn_hold_rad <= math.pi / 2, "in (0, pi/2] rad")
         check("turn_hold_line_gain_mps_per_m", 0 <= self.turn_hold_line_gain_mps_per_m <= 10, "in [0, 10] m/s per m")
+        check("turn_hold_translation_weight", 0 <= self.turn_hold_translation_weight <= 1, "in [0, 1]")
         check("lateral_gain_mps", self.lateral_gain_mps > 0, "positive")
         check("max_forward_mps", 0 < self.max_forward_mps <= PAPER_MAX_FORWARD_MPS, "in (0, 10] m/s")
         check("max_yaw_rate_rps", 0 < self.max_yaw_rate_rps <= PAPER_MAX_YAW_RATE_RPS, "in (0, pi/2] rad/s")

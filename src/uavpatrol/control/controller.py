@@ -243,8 +243,12 @@ class PatrolController:
             match = cfg.instruction_match_rad / DIRECTION_FULL_SCALE_RAD
             if not any(abs(c.direction - guidance.desired_direction) <= match for c in cands):
                 factor = cfg.branch_hidden_speed_fraction
-        target = patrol_target(chosen, prediction.translation, factor, cfg, turning=self._commit is not None)
-        if self._commit is None and self._hold is not None and cfg.turn_hold_line_gain_mps_per_m > 0:
+        holding = self._commit is None and self._hold is not None
+        translation = prediction.translation
+        if holding and translation is not None:
+            translation = cfg.turn_hold_translation_weight * translation
+        target = patrol_target(chosen, translation, factor, cfg, turning=self._commit is not None)
+        if holding and cfg.turn_hold_line_gain_mps_per_m > 0:
             target = Command(target.forward_mps, target.right_mps + self._hold_line_right_mps(telemetry),
                              target.yaw_rate_rps)
         smoothed = Command(cfg.speed_smoothing * self.previous.forward_mps

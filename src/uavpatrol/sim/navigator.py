@@ -111,9 +111,18 @@ def random_start_leg(roads: RoadNetwork, rng: np.random.Generator) -> Leg:
 BEND_MIN_TURN_RAD = math.pi / 4
 """A node where exactly two roads meet is a *bend* when walking through it turns by at least this."""
 
-LEAD_TARGETS = ("junction", "bend")
+LEAD_TARGETS = ("junction", "bend", "side-path")
 """What a lead start (``Navigator(junction_lead_m=..., lead_into=...)``) walks into: a
-junction (>= 3 branches) or a sharp bend."""
+junction (>= 3 branches), a sharp bend, or a junction where a side path leaves
+(:func:`side_path_branch`), which the walk then takes."""
+
+SIDE_PATH_TURN_RAD = (math.radians(15), math.radians(60))
+"""How far [rad] from the arriving heading a side path turns off (a shallow fork)."""
+SIDE_PATH_NEIGHBOUR_RAD = math.radians(60)
+"""A side path runs within this angle [rad] of a wider road leaving the same junction ..."""
+SIDE_PATH_WIDTH_RATIO = 1.5
+"""... that is at least this many times wider: the fork a patrol misreads, where a narrow
+path leaves a wide road at a shallow angle and the wide road stays in view for tens of metres."""
 
 
 def bend_turn_rad(roads: RoadNetwork, node_id: int) -> float:
@@ -124,21 +133,46 @@ def bend_turn_rad(roads: RoadNetwork, node_id: int) -> float:
     return math.pi - abs(wrap_angle_rad(branches[0].heading_rad - branches[1].heading_rad))
 
 
-def _ends_in(roads: RoadNetwork, node_id: int, target: str) -> bool:
+def side_path_branch(roads: RoadNetwork, leg: Leg) -> Leg | None:
+    """The narrowest side path at the end of ``leg``, as a leg, or None: a branch turning off
+    the arriving heading by :data:`SIDE_PATH_TURN_RAD` with another branch (not back along
+    ``leg``) within :data:`SIDE_PATH_NEIGHBOUR_RAD` of it at least
+    :data:`SIDE_PATH_WIDTH_RATIO` times wider."""
+    node, back = leg.end_node(roads), leg.reversed()
+    at_node = roads.branches(node)
+    arrival = next(b.heading_rad for b in at_node if Leg(b.road_id, b.from_start) == back) + math.pi
+    others = [b for b in at_node if Leg(b.road_id, b.from_start) != back]
+    lo, hi = SIDE_PATH_TURN_RAD
+    found = []
+    for b in others:
+        width = roads.road(b.road_id).width_m
+        if not lo <= abs(float(wrap_angle_rad(b.heading_rad - arrival))) <= hi:
+            continue
+        if any(o is not b and abs(float(wrap_angle_rad(o.heading_rad - b.heading_rad))) <= SIDE_PATH_NEIGHBOUR_RAD
+               and roads.road(o.road_id).width_m >= SIDE_PATH_WIDTH_RATIO * width for o in others):
+            found.append((width, b.road_id, Leg(b.road_id, b.from_start)))
+    return min(found)[2] if found else None
+
+
+def _ends_in(roads: RoadNetwork, leg: Leg, target: str) -> bool:
+    node_id = leg.end_node(roads)
     if target == "junction":
         return roads.degree(node_id) >= 3
+    if target == "side-path":
+        return roads.degree(node_id) >= 3 and side_path_branch(roads, leg) is not None
     return bend_turn_rad(roads, node_id) >= BEND_MIN_TURN_RAD
 
 
 def random_leg_into(roads: RoadNetwork, rng: np.random.Generator, min_length_m: float,
                     target: str = "junction") -> Leg:
     """A random leg at least ``min_length_m`` long that ends at a ``target`` node: a junction
-    (>= 3 branches) or a bend (two roads turning by >= :data:`BEND_MIN_TURN_RAD`), chance
-    proportional to its length; a plain :func:`random_start_leg` if there is none."""
+    (>= 3 branches), a bend (two roads turning by >= :data:`BEND_MIN_TURN_RAD`) or a
+    junction with a side path (:func:`side_path_branch`), chance proportional to its
+    length; a plain :func:`random_start_leg` if there is none."""
     if target not in LEAD_TARGETS:
         raise ValueError(f"a lead walks into one of {LEAD_TARGETS}, got {target!r}")
     legs = [Leg(r.id, forward) for r in roads.roads if r.length_m >= min_length_m for forward in (True, False)]
-    legs = [leg for leg in legs if _ends_in(roads, leg.end_node(roads), target)]
+    legs = [leg for leg in legs if _ends_in(roads, leg, target)]
     if not legs:
         return random_start_leg(roads, rng)
     lengths = np.array([roads.road(leg.road_id).length_m for leg in legs])
@@ -253,7 +287,10 @@ class Navigator:
     ``U(a, b)`` metres before the end of a leg that ends at a junction, so that a short
     walk crosses one: footage of junctions, which a walk from a random point rarely reaches.
     ``lead_into="bend"`` makes that a sharp bend (:func:`bend_turn_rad`) instead: footage
-    of L-corners, which walks started before junctions rarely reach.
+    of L-corners, which walks started before junctions rarely reach. ``lead_into="side-path"``
+    a junction where a narrow path forks off a wider road at a shallow angle, and the walk
+    takes the path (:func:`side_path_branch`): footage of the forks where a patrol told
+    to take the path drifts back to the wide road.
     """
 
     def __init__(self, roads: RoadNetwork, config: NavigatorConfig, rng: np.random.Generator,
@@ -267,11 +304,15 @@ class Navigator:
                 raise ValueError(f"junction_lead_m must be (a, b) with 0 <= a <= b, got {junction_lead_m}")
             start = random_leg_into(roads, rng, hi, lead_into)
             start_arc_m = max(0.0, roads.road(start.road_id).length_m - float(rng.uniform(lo, hi)))
+            side = side_path_branch(roads, start) if lead_into == "side-path" else None
+            then = [side] if side is not None else []
+        else:
+            then = []
         first = planned.pop(0) if planned else (start or random_start_leg(roads, rng))
         length = roads.road(first.road_id).length_m
         if start_arc_m is None:
             start_arc_m = 0.0 if route else float(rng.uniform(0.0, 0.5)) * length
-        self.path = WalkPath(roads, first, float(np.clip(start_arc_m, 0.0, length)), planned, rng,
+        self.path = WalkPath(roads, first, float(np.clip(start_arc_m, 0.0, length)), planned + then, rng,
                              config.straight_on)
         self._base_speed = float(rng.uniform(config.speed_min_mps, config.speed_max_mps))
         self._speed_period_s = float(rng.uniform(20.0, 60.0))

@@ -53,6 +53,9 @@ class RecordingSpec:
     """Start the walk 5-20 m before a sharp bend (:data:`BEND_LEAD_M`), so that it turns one."""
     straight_on: bool = False
     """At junctions the walker goes straight on where a road does (``NavigatorConfig.straight_on`` 1)."""
+    side_paths: bool = False
+    """Start the walk 10-30 m before a junction where a narrow path forks off a wider road at a
+    shallow angle, and take the path (``lead_into="side-path"``, :func:`uavpatrol.sim.navigator.side_path_branch`)."""
     loose_tracking: bool = False
     """Film with :data:`uavpatrol.sim.tracking_drone.LOOSE_TRACKING` (the navigator off-centre)."""
 
@@ -61,15 +64,15 @@ class RecordingSpec:
             raise UserError(f"a recording needs at least 30 frames, got {self.frames}")
         if not 0.0 <= self.pitch_deg <= 45.0:
             raise UserError(f"camera pitch must lie in 0..45 deg, got {self.pitch_deg}")
-        if self.junctions and self.bends:
-            raise UserError("a recording starts before a junction or before a bend, not both: "
-                            "build --junctions and --bends recordings apart")
+        if sum((self.junctions, self.bends, self.side_paths)) > 1:
+            raise UserError("a recording starts before a junction, a bend or a side path, only one: "
+                            "build --junctions, --bends and --side-paths recordings apart")
 
     @property
     def name(self) -> str:
         world = Path(self.world).stem if not str(self.world).isdigit() else f"w{int(self.world):04d}"
         return (f"{world}-s{self.seed:03d}-a{self.altitude_m:g}-p{self.pitch_deg:g}" + ("-j" if self.junctions else "")
-                + ("-b" if self.bends else "") + ("-s" if self.straight_on else "") + ("-l" if self.loose_tracking else ""))
+                + ("-b" if self.bends else "") + ("-f" if self.side_paths else "") + ("-s" if self.straight_on else "") + ("-l" if self.loose_tracking else ""))
 
 
 def parse_seed_ranges(text: str) -> list[int]:
@@ -115,14 +118,15 @@ def record(spec: RecordingSpec, root) -> dict:
         return {"name": spec.name, "status": "already finished", "labeled": str(labeled)}
     if not (observation / "truth.csv").is_file():
         world = load_world(spec.world)
-        lead_m = JUNCTION_LEAD_M if spec.junctions else BEND_LEAD_M if spec.bends else None
+        lead_m = JUNCTION_LEAD_M if spec.junctions or spec.side_paths else BEND_LEAD_M if spec.bends else None
+        lead_into = "bend" if spec.bends else "side-path" if spec.side_paths else "junction"
         config = ObservationConfig(
             frames=spec.frames, seed=spec.seed,
             tracker=TrackerConfig(altitude_m=spec.altitude_m, pitch_from_nadir_rad=math.radians(spec.pitch_deg),
                                   **(LOOSE_TRACKING if spec.loose_tracking else {})),
             photometric=replace(PhotometricConfig(), enabled=spec.photometric),
             navigator=NavigatorConfig(straight_on=1.0 if spec.straight_on else 0.0),
-            encoder_threads=1, junction_lead_m=lead_m, lead_into="bend" if spec.bends else "junction",
+            encoder_threads=1, junction_lead_m=lead_m, lead_into=lead_into,
         )
         write_observation(world, config, observation, progress=False)
     truth = observation / "truth.csv"
