@@ -104,3 +104,36 @@ def test_patrol_errors_are_one_line(world_file, tmp_path, capsys, extra, message
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
     assert not out.exists()
+
+
+def test_a_controller_file_changes_the_flown_controller(world_file, tmp_path):
+    slower = tmp_path / "slower.json"
+    slower.write_text(json.dumps({"cruise_speed_mps": 5.0, "turn_hold_s": 6}))
+    reports = {}
+    for name, extra in (("default", []), ("slower", ["--controller", str(slower)])):
+        out = tmp_path / name
+        assert main(["patrol", "--world", str(world_file), "--model", "oracle", "--route-length", "300", "--turns",
+                     "1", "--seed", "5", "--map-px", "0", "--no-video", "--out", str(out), "--no-progress",
+                     *extra]) == 0
+        reports[name] = json.loads((out / "report.json").read_text())
+    assert reports["default"]["controller"]["cruise_speed_mps"] == 8.0
+    assert reports["slower"]["controller"]["cruise_speed_mps"] == 5.0
+    assert reports["slower"]["controller"]["turn_hold_s"] == 6
+    assert reports["slower"]["completed"] and reports["slower"]["frames"] > 1.3 * reports["default"]["frames"]
+
+
+@pytest.mark.parametrize("content,message", [
+    ('{"cruise_speed": 5}', "unknown key(s) cruise_speed; known:"),
+    ("[5]", "expected a JSON object of controller keys"),
+    ('{"cruise_speed_mps": 12}', "cruise_speed_mps = 12 must be in (0, max_forward_mps]"),
+    ("{oops", "cannot read controller file"),
+])
+def test_a_bad_controller_file_is_one_line(world_file, tmp_path, capsys, content, message):
+    bad = tmp_path / "controller.json"
+    bad.write_text(content)
+    out = tmp_path / "bad"
+    assert main(["patrol", "--world", str(world_file), "--model", "oracle", "--controller", str(bad),
+                 "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and str(bad) in err and err.count("\n") == 1
+    assert not out.exists()

@@ -66,6 +66,17 @@ def test_fly_refuses_a_speed_limit_beyond_the_paper_range_before_it_connects():
     assert "max_forward_mps = 12.0 must be in (0, 10] m/s" in result.stderr
 
 
+def test_fly_refuses_a_bad_controller_file_before_it_connects(tmp_path):
+    bad = tmp_path / "controller.json"
+    bad.write_text('{"turn_hold_translation_weight": 2}')
+    result = subprocess.run([sys.executable, "-m", "uavpatrol.cli.main", "fly", "--link", "sim:127.0.0.1:9",
+                             "--model", "oracle", "--world", "3", "--no-station", "--controller", str(bad)],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    assert f"controller file {bad}: controller config: turn_hold_translation_weight = 2 must be in [0, 1]" in (
+        result.stderr)
+
+
 def test_the_take_off_timeout_leaves_room_for_a_slow_climb():
     assert takeoff_timeout_s(60.0) == 90.0  # PX4's default 1.5 m/s climbs 60 m in 40 s
     assert takeoff_timeout_s(120.0) == 150.0 and takeoff_timeout_s(0.0) == 30.0

@@ -34,6 +34,9 @@ def register(subparsers) -> None:
     p.add_argument("--altitude", type=float, default=60.0, help="take-off altitude [m] (default 60)")
     p.add_argument("--takeoff-timeout", type=float, default=None, metavar="S",
                    help="longest take-off [s] before fly gives up (default: 30 s + 1 s per metre of altitude)")
+    p.add_argument("--controller", metavar="FILE",
+                   help='JSON object of controller constants to change, e.g. {"turn_hold_s": 6}; '
+                        "--max-speed, --max-distance, --low-battery and --geofence apply on top")
     p.add_argument("--max-speed", type=float, metavar="M/S",
                    help="forward speed limit [m/s], never exceeded (default 10, the paper's range)")
     p.add_argument("--max-distance", type=float, metavar="M",
@@ -101,6 +104,7 @@ def sigterm_as_interrupt():
 def run(args) -> int:
     from uavpatrol.runtime.bus import MessageBus
     from uavpatrol.control.config import ControllerConfig
+    from uavpatrol.control.config_file import load_controller_config
     from uavpatrol.runtime.flight import (
         FlightPlan, fly, load_geofence, load_instructions, load_policy, open_link, safety_limits,
     )
@@ -117,7 +121,8 @@ def run(args) -> int:
         world = load_world(int(args.world) if args.world.isdigit() else args.world)
     origin = _geo_origin(args.geo_origin, world)
     geofence = load_geofence(args.geofence, origin) if args.geofence else None
-    controller = safety_limits(ControllerConfig(), args.max_speed, args.max_distance, args.low_battery, geofence)
+    base = load_controller_config(args.controller) if args.controller else ControllerConfig()
+    controller = safety_limits(base, args.max_speed, args.max_distance, args.low_battery, geofence)
     from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT
 
     policy = load_policy(args.model, world, edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT)

@@ -31,6 +31,8 @@ def register(subparsers) -> None:
     parser.add_argument("--map-px", type=int, default=1024, help="route.png size [px]; 0 skips it")
     parser.add_argument("--threads", type=int, default=1, help="ONNX Runtime threads (default 1)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--controller", metavar="FILE",
+                        help='JSON object of controller constants to change, e.g. {"turn_hold_s": 6}')
     parser.add_argument("--no-edge-refinement", action="store_true",
                         help="fly the network's directions as they are: one network run a frame, without the "
                              "mirror averaging, the road-edge refinement and the road-ahead check "
@@ -73,9 +75,12 @@ def run(args: argparse.Namespace) -> int:
     from uavpatrol.patrol.session import patrol_to_folder
     from uavpatrol.sim.world import load_world
 
+    from uavpatrol.control.config_file import load_controller_config
+
+    controller = load_controller_config(args.controller) if args.controller else None
     world = load_world(args.world)
     report = patrol_to_folder(world, args.model, args.out, args.route, args.instructions, args.seed,
-                              env_config=_env(args), video=not args.no_video, map_px=args.map_px,
+                              controller_config=controller, env_config=_env(args), video=not args.no_video, map_px=args.map_px,
                               threads=args.threads, progress=not args.no_progress,
                               route_length_m=args.route_length, turns=args.turns,
                               edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT,

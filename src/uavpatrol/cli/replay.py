@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
 
 from uavpatrol.errors import UserError
 
@@ -23,32 +21,15 @@ def register(subparsers) -> None:
     p.set_defaults(handler=run)
 
 
-def controller_overrides(path: str) -> dict:
-    """The JSON object in ``path``; UserError naming the file otherwise."""
-    try:
-        values = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise UserError(f"cannot read controller file {path}: {exc}") from exc
-    if not isinstance(values, dict):
-        raise UserError(f"controller file {path}: expected a JSON object of controller keys, e.g. "
-                        '{"yaw_gain_per_s": 0.8}')
-    return values
-
-
 def run(args: argparse.Namespace) -> int:
-    from uavpatrol.control.config import ControllerConfig
+    from uavpatrol.control.config_file import load_controller_config
     from uavpatrol.runtime.flightlog import read_flight_log
     from uavpatrol.runtime.replay import replay_messages
 
     if args.show < 0:
         raise UserError(f"--show must be >= 0, got {args.show}")
     header, messages = read_flight_log(args.log)
-    controller = None
-    if args.controller:
-        try:
-            controller = ControllerConfig.from_dict({**header["controller"], **controller_overrides(args.controller)})
-        except (ValueError, TypeError) as exc:
-            raise UserError(f"controller file {args.controller}: {exc}") from exc
+    controller = load_controller_config(args.controller, header["controller"]) if args.controller else None
     result = replay_messages(header, messages, controller)
     if result.identical:
         print(f"{result.commands} commands replayed: identical to the log")

@@ -129,7 +129,7 @@ class ControllerConfig:
     it: it does so up to ~20 m before the junction, and turning then cut the corner across
     the fields (tuning worlds 900-939, with the two constants below: direction score 91.4 %
     -> 94.2 %, routes completed 28 -> 29 of 40, instructions 96 -> 100 of 120)."""
-    turn_hold_s: float = 6.0
+    turn_hold_s: float = 12.0
     """For this long [s] after a map instruction's turn has reached the heading the
     instruction gives (``yaw_rad``; a plain left/right gives none to hold), the branch
     closest to that heading is followed and steered at most ``turn_hold_rad`` away from
@@ -137,7 +137,12 @@ class ControllerConfig:
     of a junction whose branches are ~40 deg apart read the neighbouring branch as its
     road. Tuning worlds 900-939 / 940-979: routes completed 30 / 25 of 40 without the
     hold, 32 / 28 at 6 s; 2 s and 4 s held less (30, 32 / 27); 8 s (with a 4 m lead) the
-    same as 6 s. The oracle completes all 80 with it."""
+    same as 6 s. The oracle completes all 80 with it. 12 s (session 13, with
+    ``turn_hold_translation_weight`` 0): where a 2-4 m path forks off a wide road at
+    30-50 deg, the wide road stays in view for ~80 m and the network, handed back the
+    drone after 6 s (~35 m), centred on it again; tuning worlds 900-979 under three
+    GPS-noise draws: 226 of 240 completed against 209 at 6 s with weight 1 (20 patrols
+    only it completes, 3 only the old one)."""
     turn_hold_rad: float = math.radians(10)
     """Largest angle [rad] the drone is steered away from the held heading (15 deg at 6 s:
     31 of 40 on worlds 900-939, against 32 at 10 deg)."""
@@ -150,10 +155,14 @@ class ControllerConfig:
     sideways; the user's point and heading say where the new road runs. Tuning worlds
     900-979: routes completed 60 of 80 without, 64 at 0.2, 63 at 0.3 (900-939 at 0.3: 32 -> 35);
     the oracle 80 of 80 either way."""
-    turn_hold_translation_weight: float = 1.0
+    turn_hold_translation_weight: float = 0.0
     """Weight [0-1] of the network's translation while a turn's heading is held
-    (``turn_hold_s``); the rest of the sideways command is the line's
-    (``turn_hold_line_gain_mps_per_m``)."""
+    (``turn_hold_s``); the sideways command is otherwise the line's alone
+    (``turn_hold_line_gain_mps_per_m``). 0: just past a shallow fork onto a narrow path
+    the network's translation points at the wide road beside it (12 m/s x 0.1 = 1.2 m/s
+    towards it, against 0.8 m/s back from the line 4 m off); the user's point and heading
+    say where the path runs. On the 8 tuning worlds with such forks (24 patrols): 16
+    completed at 0 against 7 at 1 with a 6 s hold, 24 against 23 with a 12 s hold."""
     turn_commit_direction: float = 0.5
     """Largest normalised direction (0.5 = 45 deg) steered while committed to a turn."""
     junction_min_frames: int = 3

@@ -16,9 +16,10 @@ Per control period (10 Hz) while patrolling:
    turn) x the chosen direction's angle; forward speed from the chosen run's mean density
    (slow when unsure; at most ``turn_speed_mps`` in a turn; times
    ``branch_hidden_speed_fraction`` in a zone whose branch is not yet seen), low-passed 0.9
-   old + 0.1 new; lateral speed = ``lateral_gain_mps`` x the predicted translation (plus,
-   while a turn's heading is held, ``turn_hold_line_gain_mps_per_m`` x how far the
-   instruction's line lies aside of the GPS fix); then bounded accelerations and the speed
+   old + 0.1 new; lateral speed = ``lateral_gain_mps`` x the predicted translation (while a
+   turn's heading is held: x ``turn_hold_translation_weight``, plus
+   ``turn_hold_line_gain_mps_per_m`` x how far the instruction's line lies aside of the
+   GPS fix); then bounded accelerations and the speed
    limits (:mod:`uavpatrol.control.safety`).
 
 No candidate at all means the network sees no road: forward speed and yaw rate go to
