@@ -104,7 +104,7 @@ def sigterm_as_interrupt():
 def run(args) -> int:
     from uavpatrol.runtime.bus import MessageBus
     from uavpatrol.control.config import ControllerConfig
-    from uavpatrol.control.config_file import load_controller_config
+    from uavpatrol.cli.controller_file import load_controller_config
     from uavpatrol.runtime.flight import (
         FlightPlan, fly, load_geofence, load_instructions, load_policy, open_link, safety_limits,
     )

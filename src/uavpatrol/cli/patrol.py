@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     from uavpatrol.patrol.session import patrol_to_folder
     from uavpatrol.sim.world import load_world
 
-    from uavpatrol.control.config_file import load_controller_config
+    from uavpatrol.cli.controller_file import load_controller_config
 
     controller = load_controller_config(args.controller) if args.controller else None
     world = load_world(args.world)

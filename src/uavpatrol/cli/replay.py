@@ -22,7 +22,7 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from uavpatrol.control.config_file import load_controller_config
+    from uavpatrol.cli.controller_file import load_controller_config
     from uavpatrol.runtime.flightlog import read_flight_log
     from uavpatrol.runtime.replay import replay_messages
 
