@@ -99,6 +99,28 @@ def test_without_instruction_the_straightest_is_picked():
     assert choose_candidate([], None) is None
 
 
+def test_equally_straight_candidates_go_to_the_more_confident_one():
+    """A sharp bend seen at +-70 deg (0.778), the left twice as heavy: a hair apart from straight
+    (the grid is symmetric, so exactly as far), the right one came first; within the tie margin
+    the more confident left one is taken. A road 0.3 off straight is not a tie at 0.1."""
+    bend = Mixture(np.array([2 / 3, 1 / 3, 0.0]), np.array([0.778, -0.778, 0.0]))
+    right, left = candidates(bend, 0.3)
+    assert right.direction == pytest.approx(-left.direction) and left.mean_density > right.mean_density
+    assert choose_candidate([right, left], None) is right
+    assert choose_candidate([right, left], None, tie=0.1) is left
+    assert choose_candidate([right, left], -0.9, tie=0.1) is right  # an instruction still decides
+    fork = Mixture(np.array([0.4, 0.6, 0.0]), np.array([0.0, 0.3, -0.9]))
+    straight, side = candidates(fork, 0.3)
+    assert side.mean_density > straight.mean_density
+    assert choose_candidate([straight, side], None, tie=0.1) is straight
+    assert choose_candidate([straight, side], None, tie=0.35) is side
+    # the controller uses ControllerConfig.straightest_tie
+    assert step_with(patrolling(ControllerConfig(straightest_tie=0.1)), bend).chosen.direction == (
+        pytest.approx(left.direction))
+    assert step_with(patrolling(ControllerConfig(straightest_tie=0.0)), bend).chosen.direction == (
+        pytest.approx(right.direction))
+
+
 def test_no_candidate_stops_forward_motion_but_keeps_centring():
     flat = Mixture(np.array([0.25, 0.25, 0.25, 0.25]), np.array([-0.6, -0.2, 0.2, 0.6]))
     assert candidates(flat, 0.3) == []

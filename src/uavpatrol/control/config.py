@@ -37,6 +37,13 @@ class ControllerConfig:
     candidate_threshold: float = 0.3
     """Relative density a run of grid points must exceed to be a candidate direction."""
 
+    straightest_tie: float = 0.0
+    """Without an instruction, candidates within this (normalised direction, 0.1 = 9 deg)
+    of the straightest count as equally straight and the most confident one (largest mean
+    relative density) is taken, rather than the one a hair straighter: at a sharp bend the
+    network can show the road and a weaker mirror image of it on the other side, equally
+    far from straight (tuning world 947: +-70 deg at a left bend; the drone took the right)."""
+
     # --- heading speed ------------------------------------------------------------------
     cruise_speed_mps: float = 8.0
     """Forward speed [m/s] for a fully confident candidate (mean relative density 1)."""
@@ -193,6 +200,7 @@ class ControllerConfig:
         check("stale_prediction_s", 0 < self.stale_prediction_s <= 5, "in (0, 5] s")
         check("grid_points", isinstance(self.grid_points, int) and self.grid_points >= 3, "an integer >= 3")
         check("candidate_threshold", 0 < self.candidate_threshold < 1, "in (0, 1)")
+        check("straightest_tie", 0 <= self.straightest_tie <= 1, "in [0, 1]")
         check("cruise_speed_mps", 0 < self.cruise_speed_mps <= self.max_forward_mps, "in (0, max_forward_mps]")
         check("min_speed_fraction", 0 <= self.min_speed_fraction <= 1, "in [0, 1]")
         check("speed_smoothing", 0 <= self.speed_smoothing < 1, "in [0, 1)")

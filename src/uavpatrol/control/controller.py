@@ -57,8 +57,16 @@ class ControlStep:
     notes: tuple[str, ...] = ()
 
 
-def choose_candidate(cands, desired_direction: float | None) -> Candidate | None:
-    """The candidate closest to ``desired_direction``, or the straightest without one; None if none."""
+def choose_candidate(cands, desired_direction: float | None, tie: float = 0.0) -> Candidate | None:
+    """The candidate closest to ``desired_direction``, or the straightest without one; None if none.
+
+    Without a desired direction, candidates within ``tie`` (normalised direction) of the
+    straightest count as equally straight, and the most confident of them (largest mean
+    relative density) is taken."""
+    if desired_direction is None and tie > 0.0 and cands:
+        straightest = min(abs(c.direction) for c in cands)
+        near = [c for c in cands if abs(c.direction) <= straightest + tie]
+        return max(near, key=lambda c: (c.mean_density, -abs(c.direction)))
     target = 0.0 if desired_direction is None else float(desired_direction)
     return min(cands, key=lambda c: (abs(c.direction - target), abs(c.direction)), default=None)
 
@@ -235,7 +243,7 @@ class PatrolController:
         # soon as it enters the view (up to ~20 m ahead), and taking it then cuts the corner.
         early = (near_turn and cfg.turn_at_point and guidance.ahead_m is not None
                  and guidance.ahead_m > cfg.map_turn_lead_m and self._commit is None)
-        chosen = choose_candidate(cands, None if early else desired)
+        chosen = choose_candidate(cands, None if early else desired, cfg.straightest_tie)
         chosen = self._committed_turn(telemetry, guidance, chosen, near_turn)
         if self._commit is None and self._hold is not None:
             chosen = self._held_turn(telemetry, guidance, cands, chosen)
