@@ -298,6 +298,7 @@ class Navigator:
                  junction_lead_m: tuple[float, float] | None = None, lead_into: str = "junction"):
         self.config, self._rng = config, rng
         planned = legs_from_nodes(roads, route) if len(route) else []
+        then = []  # a lead into a side path takes the path next
         if junction_lead_m is not None and not planned and start is None and start_arc_m is None:
             lo, hi = junction_lead_m
             if not 0.0 <= lo <= hi:
@@ -306,8 +307,6 @@ class Navigator:
             start_arc_m = max(0.0, roads.road(start.road_id).length_m - float(rng.uniform(lo, hi)))
             side = side_path_branch(roads, start) if lead_into == "side-path" else None
             then = [side] if side is not None else []
-        else:
-            then = []
         first = planned.pop(0) if planned else (start or random_start_leg(roads, rng))
         length = roads.road(first.road_id).length_m
         if start_arc_m is None:
