@@ -42,7 +42,10 @@ class ControllerConfig:
     of the straightest count as equally straight and the most confident one (largest mean
     relative density) is taken, rather than the one a hair straighter: at a sharp bend the
     network can show the road and a weaker mirror image of it on the other side, equally
-    far from straight (tuning world 947: +-70 deg at a left bend; the drone took the right)."""
+    far from straight (tuning world 947: +-70 deg at a left bend; the drone took the right).
+    0 (off): at 0.1, 227 of 240 tuning patrols against 226 (one patrol more, none fewer);
+    947 still fails in every draw, since the weaker image grows as the drone overshoots the
+    bend, so the margin stays off until something uses it."""
 
     # --- heading speed ------------------------------------------------------------------
     cruise_speed_mps: float = 8.0
