@@ -80,8 +80,8 @@ def run(args: argparse.Namespace) -> int:
     controller = load_controller_config(args.controller) if args.controller else None
     world = load_world(args.world)
     report = patrol_to_folder(world, args.model, args.out, args.route, args.instructions, args.seed,
-                              controller_config=controller, env_config=_env(args), video=not args.no_video, map_px=args.map_px,
-                              threads=args.threads, progress=not args.no_progress,
+                              controller_config=controller, env_config=_env(args), video=not args.no_video,
+                              map_px=args.map_px, threads=args.threads, progress=not args.no_progress,
                               route_length_m=args.route_length, turns=args.turns,
                               edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT,
                               on_warning=lambda text: print(f"warning: {text}", file=sys.stderr))

@@ -72,7 +72,8 @@ class RecordingSpec:
     def name(self) -> str:
         world = Path(self.world).stem if not str(self.world).isdigit() else f"w{int(self.world):04d}"
         return (f"{world}-s{self.seed:03d}-a{self.altitude_m:g}-p{self.pitch_deg:g}" + ("-j" if self.junctions else "")
-                + ("-b" if self.bends else "") + ("-f" if self.side_paths else "") + ("-s" if self.straight_on else "") + ("-l" if self.loose_tracking else ""))
+                + ("-b" if self.bends else "") + ("-f" if self.side_paths else "") + ("-s" if self.straight_on else "")
+                + ("-l" if self.loose_tracking else ""))
 
 
 def parse_seed_ranges(text: str) -> list[int]:
