@@ -26,11 +26,10 @@ def controller_overrides(path) -> dict:
     return values
 
 
-def load_controller_config(path, base: ControllerConfig | dict | None = None) -> ControllerConfig:
-    """``base`` (the defaults when None) with the keys in ``path`` changed."""
-    start = base.to_dict() if isinstance(base, ControllerConfig) else dict(base or ControllerConfig().to_dict())
-    overrides = controller_overrides(path)
+def load_controller_config(path, base: dict | None = None) -> ControllerConfig:
+    """``base`` (a config's ``to_dict()``; the defaults when None) with the keys in ``path`` changed."""
+    start = ControllerConfig().to_dict() if base is None else base
     try:
-        return ControllerConfig.from_dict({**start, **overrides})
+        return ControllerConfig.from_dict({**start, **controller_overrides(path)})
     except (ValueError, TypeError) as exc:
         raise UserError(f"controller file {path}: {exc}") from exc
