@@ -102,3 +102,31 @@ def test_bench_flies_each_route_under_several_noise_draws_in_parallel_processes(
     completed = sum(r["completed"] and r["instructions_followed"] == 3 for r in (first, second))
     assert s["completed_all_followed_count"] == completed
     assert s["direction_score"] == pytest.approx((first["direction_score"] + second["direction_score"]) / 2)
+
+
+def test_bench_flies_a_given_controller_from_a_given_noise_draw(tmp_path):
+    """A controller file's constants reach every flight (a 4 m/s cruise makes the same
+    route slower), and draws 1-2 are flown instead of 0-1."""
+    import json
+
+    from uavpatrol.control.config import ControllerConfig
+    from uavpatrol.patrol.bench import patrol_bench
+
+    with pytest.raises(UserError, match="--first-noise-draw must be at least 0"):
+        patrol_bench({"oracle": "oracle"}, 1, 900, tmp_path, progress=False, tuning=True, first_noise_draw=-1)
+    slow = ControllerConfig(cruise_speed_mps=4.0)
+    table = patrol_bench({"oracle": "oracle"}, 1, 901, tmp_path / "slow", progress=False, tuning=True,
+                         controller=slow, first_noise_draw=1)
+    assert "1 tuning worlds (seeds 901-901), GPS-noise draw 1," in table
+    saved = json.loads((tmp_path / "slow" / "table.json").read_text())
+    assert saved["noise_draws"] == [1] and saved["flight_seeds"] == [[901 + 100003]]
+    assert saved["controller"]["cruise_speed_mps"] == 4.0
+    report = json.loads((tmp_path / "slow" / "runs" / "procedural-901" / "oracle-noise1.json").read_text())
+    assert report["noise_index"] == 1 and report["seed"] == 901 + 100003
+    default = patrol_bench({"oracle": "oracle"}, 1, 901, tmp_path / "default", progress=False, tuning=True,
+                           first_noise_draw=1)
+    assert "GPS-noise draw 1" in default
+    fast = json.loads((tmp_path / "default" / "runs" / "procedural-901" / "oracle-noise1.json").read_text())
+    assert fast["seed"] == report["seed"]
+    # the same route under the same noise: at half the cruise speed the patrol takes longer
+    assert report["duration_s"] > fast["duration_s"] * 1.3

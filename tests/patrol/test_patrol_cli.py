@@ -137,3 +137,14 @@ def test_a_bad_controller_file_is_one_line(world_file, tmp_path, capsys, content
     err = capsys.readouterr().err
     assert message in err and str(bad) in err and err.count("\n") == 1
     assert not out.exists()
+
+
+def test_patrol_bench_refuses_a_bad_controller_file_before_it_flies(tmp_path, capsys):
+    bad = tmp_path / "controller.json"
+    bad.write_text('{"cruise_speed_mps": 20}')
+    out = tmp_path / "bench"
+    assert main(["patrol-bench", "--tuning", "--first-seed", "900", "--worlds", "1", "--controller", str(bad),
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"controller file {bad}: " in err and "cruise_speed_mps" in err and err.count("\n") == 1
+    assert not out.exists()

@@ -61,6 +61,12 @@ def register(subparsers) -> None:
                             "one draw per route leaves the completion rate to luck")
     bench.add_argument("--jobs", type=int, default=1, metavar="N",
                        help="worlds flown at once, one process each (default 1; 2 on a 2-core machine)")
+    bench.add_argument("--first-noise-draw", type=int, default=0, metavar="K",
+                       help="the first GPS-noise draw flown (default 0, each world's own seed; tuning runs "
+                            "in docs/benchmarks.md fly draws 1-3: --first-noise-draw 1 --noise-seeds 3)")
+    bench.add_argument("--controller", type=Path, default=None, metavar="FILE",
+                       help="JSON object of controller constants (control/config.py) for every flight, "
+                            "to compare a controller with the defaults on the same worlds")
     bench.set_defaults(handler=run_bench)
 
 
@@ -94,11 +100,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_bench(args: argparse.Namespace) -> int:
+    from uavpatrol.cli.controller_file import load_controller_config
     from uavpatrol.patrol.bench import parse_models, patrol_bench
 
+    controller = load_controller_config(args.controller) if args.controller else None
     table = patrol_bench(parse_models(args.models), args.worlds, args.first_seed, args.out, threads=args.threads,
                          tuning=args.tuning, edge_refinement=args.edge_refinement,
-                         noise_seeds=args.noise_seeds, jobs=args.jobs)
+                         noise_seeds=args.noise_seeds, jobs=args.jobs, controller=controller,
+                         first_noise_draw=args.first_noise_draw)
     print(table)
     print(f"written to {args.out}")
     return 0
