@@ -105,8 +105,8 @@ def test_bench_flies_each_route_under_several_noise_draws_in_parallel_processes(
 
 
 def test_bench_flies_a_given_controller_from_a_given_noise_draw(tmp_path):
-    """A controller file's constants reach every flight (a 4 m/s cruise makes the same
-    route slower), and draws 1-2 are flown instead of 0-1."""
+    """A controller's constants reach every flight (a 4 m/s cruise makes the same route
+    slower), and ``first_noise_draw`` 1 flies draw 1 (seed + 100003) instead of draw 0."""
     import json
 
     from uavpatrol.control.config import ControllerConfig
