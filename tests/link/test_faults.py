@@ -13,8 +13,11 @@ from uavpatrol.runtime.messages import Operator
 from link_helpers import Flight, check_flight, free_port, sim_server
 from proxies import DelayTcpProxy, LossyUdpProxy
 
-HOLD_SLACK_S = 0.03
-"""One tick's scheduling slack on a loaded 2-core machine, beyond the 300 ms limit."""
+HOLD_SLACK_S = 0.1
+"""Scheduling slack beyond the 300 ms limit: the watchdog fires at the deadline, but on a
+2-core machine shared with a simulator flight its thread ran up to 71 ms late; one control
+period (100 ms) covers that. That nothing but holds goes out once the input is stale is
+asserted without slack."""
 
 
 def _first_hold_after(flight, t0):
@@ -36,6 +39,9 @@ def test_killed_simulator_holds_within_300_ms_and_reconnects(world):
     check_flight(flight)
     last_fresh = max(f.capture_time_s for f in flight.of("frame") if f.time_s < kill_s)
     assert _first_hold_after(flight, last_fresh).time_s <= last_fresh + 0.3 + HOLD_SLACK_S
+    stale_policy = [c for c in flight.of("command")
+                    if last_fresh + 0.3 < c.time_s < kill_s + 1.5 and c.source == "policy"]
+    assert not stale_policy   # no command from the policy on a frame older than 300 ms
     assert flight.faults("link_lost") and flight.faults("reconnected") and flight.faults("stale_frame")
     assert [f.severity for f in flight.faults("link_silent")][:1] == ["fault"]
     resumed = [c for c in flight.of("command") if c.source == "policy" and c.time_s > kill_s + 1.5]
