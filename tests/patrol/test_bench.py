@@ -2,6 +2,7 @@ import pytest
 
 from uavpatrol.errors import UserError
 from uavpatrol.patrol.bench import parse_models, summarise, table_markdown
+from uavpatrol.patrol.compare import completed_every_instruction
 
 
 def report(d, t, completed, followed, off=1.0):
@@ -104,7 +105,7 @@ def test_bench_flies_each_route_under_several_noise_draws_in_parallel_processes(
     assert s["direction_score"] == pytest.approx((first["direction_score"] + second["direction_score"]) / 2)
 
 
-def test_bench_flies_a_given_controller_from_a_given_noise_draw(tmp_path):
+def test_bench_flies_a_given_controller_from_a_given_noise_draw(tmp_path, capsys):
     """A controller's constants reach every flight (a 4 m/s cruise makes the same route
     slower), and ``first_noise_draw`` 1 flies draw 1 (seed + 100003) instead of draw 0."""
     import json
@@ -130,3 +131,46 @@ def test_bench_flies_a_given_controller_from_a_given_noise_draw(tmp_path):
     assert fast["seed"] == report["seed"]
     # the same route under the same noise: at half the cruise speed the patrol takes longer
     assert report["duration_s"] > fast["duration_s"] * 1.3
+
+    # uavpatrol patrol-compare pairs the two folders' patrols: both completed, nothing differs
+    from uavpatrol.cli.main import main
+
+    assert main(["patrol-compare", str(tmp_path / "default"), str(tmp_path / "slow")]) == 0
+    text = capsys.readouterr().out
+    assert completed_every_instruction(fast) and completed_every_instruction(report)   # the oracle, at either speed
+    assert "1 patrols flown in both runs" in text and "exact McNemar p = 1.000" in text
+    assert "completed by A only: 0, by B only: 0, by neither: 0" in text
+    # the same files with the slow patrol marked as left the route: compare names it and where
+    report.update(completed=False, end_reason="left the route (over 60 m away)", route_progress_m=412.3)
+    (tmp_path / "slow" / "runs" / "procedural-901" / "oracle-noise1.json").write_text(json.dumps(report))
+    assert main(["patrol-compare", str(tmp_path / "default"), str(tmp_path / "slow"), "--policy", "oracle"]) == 0
+    text = capsys.readouterr().out
+    assert "completed by A only: 1, by B only: 0, by neither: 0 (exact McNemar p = 1.000" in text
+    assert "A only (B's failure):\n  procedural-901 draw 1: left the route (over 60 m away) at 412 m" in text
+    assert main(["patrol-compare", str(tmp_path / "default"), str(tmp_path / "slow"), "--policy", "dronet"]) == 2
+    assert "has no policy row 'dronet'; its rows: oracle" in capsys.readouterr().err
+    assert main(["patrol-compare", str(tmp_path / "default"), str(tmp_path / "nothing")]) == 2
+    assert "has no table.json; give a folder written by uavpatrol patrol-bench" in capsys.readouterr().err
+
+
+def test_mcnemar_exact_p_of_a_paired_split():
+    from uavpatrol.patrol.compare import mcnemar_exact_p
+
+    assert mcnemar_exact_p(0, 0) == 1.0                       # nothing changed
+    assert mcnemar_exact_p(7, 8) == 1.0                       # 7 either way: C(15, <=7) = 2^14, doubled
+    assert mcnemar_exact_p(0, 5) == pytest.approx(2 / 32)     # 5 of 5 one way: 2 x 1/32
+    assert mcnemar_exact_p(1, 9) == mcnemar_exact_p(9, 1) == pytest.approx(2 * 11 / 1024)   # (1 + 10) / 2^10
+    with pytest.raises(ValueError, match=">= 0"):
+        mcnemar_exact_p(-1, 2)
+
+
+def test_patrols_are_paired_by_world_and_draw():
+    from uavpatrol.patrol.compare import pair_outcomes
+
+    a = {("w1", 0): True, ("w1", 1): False, ("w2", 0): True, ("w3", 0): False, ("w4", 0): True}
+    b = {("w1", 0): True, ("w1", 1): True, ("w2", 0): False, ("w3", 0): False, ("w5", 0): True}
+    paired = pair_outcomes(a, b)
+    assert paired.only_a == [("w2", 0)] and paired.only_b == [("w1", 1)] and paired.both_failed == [("w3", 0)]
+    assert paired.both_completed == 1 and paired.pairs == 4 and paired.p_value == 1.0   # w4, w5: not in both
+    with pytest.raises(ValueError, match="share no patrol"):
+        pair_outcomes({("w1", 0): True}, {("w1", 1): True})

@@ -1,4 +1,5 @@
-"""``uavpatrol patrol`` (one closed-loop patrol) and ``uavpatrol patrol-bench`` (the side-by-side table)."""
+"""``uavpatrol patrol`` (one closed-loop patrol), ``uavpatrol patrol-bench`` (the side-by-side table) and
+``uavpatrol patrol-compare`` (two bench runs, patrol by patrol)."""
 
 from __future__ import annotations
 
@@ -69,6 +70,18 @@ def register(subparsers) -> None:
                             "to compare a controller with the defaults on the same worlds")
     bench.set_defaults(handler=run_bench)
 
+    compare = subparsers.add_parser(
+        "patrol-compare", help="two patrol-bench runs of the same routes, patrol by patrol",
+        description="Pair the patrols two patrol-bench output folders share (same world, same GPS-noise "
+                    "draw): how many each completes, which ones only one of them completes, the exact "
+                    "McNemar p-value of that split, and where the failed patrols ended.")
+    compare.add_argument("a", type=Path, metavar="A", help="patrol-bench output folder (e.g. the defaults)")
+    compare.add_argument("b", type=Path, metavar="B", help="patrol-bench output folder (e.g. a variant)")
+    compare.add_argument("--policy", metavar="NAME",
+                         help="row to compare (default: the first row that is not the oracle)")
+    compare.add_argument("--policy-b", metavar="NAME", help="row of B, if it differs from A's")
+    compare.set_defaults(handler=run_compare)
+
 
 def _env(args):
     from uavpatrol.sim.env import EnvConfig, GpsConfig
@@ -110,4 +123,17 @@ def run_bench(args: argparse.Namespace) -> int:
                          first_noise_draw=args.first_noise_draw)
     print(table)
     print(f"written to {args.out}")
+    return 0
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    from uavpatrol.errors import UserError
+    from uavpatrol.patrol.compare import comparison_text, read_bench
+
+    name_a, reports_a = read_bench(args.a, args.policy)
+    name_b, reports_b = read_bench(args.b, args.policy_b or args.policy)
+    try:
+        print(comparison_text(f"{name_a} ({args.a})", f"{name_b} ({args.b})", reports_a, reports_b))
+    except ValueError as exc:
+        raise UserError(f"{args.a} and {args.b}: {exc}; fly both benches on the same worlds and draws") from exc
     return 0

@@ -28,6 +28,7 @@ from uavpatrol.control.config import ControllerConfig
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_write_json, atomic_write_text
 from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
+from uavpatrol.patrol.compare import completed_every_instruction
 from uavpatrol.patrol.session import ORACLE, fly, load_policy, load_route
 from uavpatrol.sim.env import EnvConfig
 
@@ -90,7 +91,7 @@ def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float
 def summarise(reports: list[dict]) -> dict:
     """Means over a policy's patrols (failed runs count as not completed)."""
     flown = [r for r in reports if "error" not in r]
-    perfect = [r["completed"] and r["instructions_followed"] == r["instructions_total"] for r in flown]
+    perfect = [completed_every_instruction(r) for r in flown]
     return {
         "patrols": len(reports), "failed_runs": len(reports) - len(flown),
         "direction_score": float(np.mean([r["direction_score"] for r in flown])) if flown else float("nan"),
