@@ -67,7 +67,7 @@ def test_without_the_instruction_it_goes_straight_and_leaves_the_route(world):
     report = fly(world, LEFT_AT_X, [], max_time_s=45.0).report
     assert not report["completed"]
     assert report["instructions_followed"] == 0
-    assert report["end_reason"] in ("left the route (over 60 m away)", "time limit")
+    assert report["end_reason"] in ("left the route (over 60 m away)", "time limit (45 s)")
     assert report["direction_score"] > 0.9  # it patrols the road fine, just not the route
 
 

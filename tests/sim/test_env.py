@@ -113,3 +113,23 @@ def test_malformed_actions_are_refused(world):
         env.step((1.0, 0.0))
     with pytest.raises(ValueError, match="finite"):
         env.step((1.0, float("nan"), 0.0))
+
+
+def test_the_episode_end_says_why_it_ended(world, junction_road):
+    """Sideways off the road until farther than ``max_road_distance_m`` from every centre
+    line: terminated, and ``info["end_reason"]`` says so; a short ``max_time_s`` truncates."""
+    quiet = dict(photometric=PhotometricConfig(enabled=False), gps=GpsConfig(enabled=False))
+    env = PatrolEnv(world, EnvConfig(max_road_distance_m=6.0, **quiet))
+    env.reset(seed=1, start=StartPose(road_id=junction_road.id, arc_m=5.0))
+    ends = []
+    for _ in range(100):   # 3 m/s sideways: 6 m within ~3 s (nearer roads only lengthen it)
+        _, _, terminated, truncated, info = env.step((0.0, 3.0, 0.0))
+        ends.append((terminated, truncated, info["end_reason"]))
+        if terminated:
+            break
+    assert ends[-1] == (True, False, "over 6 m from every road") and abs(info["truth"]["offset_m"]) > 6.0
+    assert all(reason is None for _, _, reason in ends[:-1])
+    env = PatrolEnv(world, EnvConfig(max_time_s=1.0, **quiet))
+    env.reset(seed=1, start=StartPose(road_id=junction_road.id, arc_m=5.0))
+    reasons = [env.step((2.0, 0.0, 0.0))[4]["end_reason"] for _ in range(10)]   # 10 Hz
+    assert reasons == [None] * 9 + ["time limit (1 s)"]

@@ -121,7 +121,8 @@ def run_patrol(env: PatrolEnv, route: Route, policy: PatrolPolicy, controller_co
     max_time = config.max_time_s or 3.0 * route.length_m / controller_config.cruise_speed_mps + 60.0
     pending = list(timed)
     rows, notes, latencies = [], [], []
-    distance, off_road_frames, off_route_since, end_reason = 0.0, 0, None, "time limit"
+    distance, off_road_frames, off_route_since = 0.0, 0, None
+    end_reason = f"time limit ({max_time:.0f} s)"
     dt = env.config.dt_s
     previous_xy = None
     for step in range(int(math.ceil(max_time / dt)) + 1):
@@ -165,7 +166,7 @@ def run_patrol(env: PatrolEnv, route: Route, policy: PatrolPolicy, controller_co
             break
         frame, _, terminated, truncated, info = env.step(out.command.as_tuple())
         if terminated or truncated:
-            end_reason = "env ended the episode: " + ("terminated" if terminated else "truncated")
+            end_reason = info["end_reason"]
             break
     followed = progress.followed()
     patrolling = [r for r in rows if r["state"] == PatrolState.PATROLLING.value] or rows

@@ -229,7 +229,8 @@ class PatrolEnv:
         Reward: metres gained along the road's heading, scaled down linearly with the
         distance from its centre line (0 beyond ``max(width / 2, 2 m)``). ``terminated``
         when off every road by ``max_road_distance_m`` or the battery is empty;
-        ``truncated`` at ``max_time_s``. Raises ValueError for a malformed action and
+        ``truncated`` at ``max_time_s``; then ``info["end_reason"]`` says which, in words
+        (None while the episode goes on). Raises ValueError for a malformed action and
         RuntimeError before :meth:`reset`.
         """
         if self.state is None:
@@ -251,6 +252,10 @@ class PatrolEnv:
         along_m = float(moved @ [math.cos(road_heading), math.sin(road_heading)])
         band_m = max(truth["road_width_m"] / 2.0, 2.0)
         reward = along_m * max(0.0, 1.0 - abs(truth["offset_m"]) / band_m)
-        terminated = abs(truth["offset_m"]) > cfg.max_road_distance_m or self.battery_pct <= 0.0
+        off_roads = abs(truth["offset_m"]) > cfg.max_road_distance_m
+        terminated = off_roads or self.battery_pct <= 0.0
         truncated = self.time_s >= cfg.max_time_s - 1e-9
+        info["end_reason"] = (f"over {cfg.max_road_distance_m:.0f} m from every road" if off_roads
+                              else "battery empty" if terminated
+                              else f"time limit ({cfg.max_time_s:.0f} s)" if truncated else None)
         return observation, reward, terminated, truncated, info
