@@ -138,14 +138,14 @@ def test_bench_flies_a_given_controller_from_a_given_noise_draw(tmp_path, capsys
     assert main(["patrol-compare", str(tmp_path / "default"), str(tmp_path / "slow")]) == 0
     text = capsys.readouterr().out
     assert completed_every_instruction(fast) and completed_every_instruction(report)   # the oracle, at either speed
-    assert "1 patrols flown in both runs" in text and "exact McNemar p = 1.000" in text
+    assert "1 patrols flown in both runs" in text and "exact McNemar p = 1;" in text
     assert "completed by A only: 0, by B only: 0, by neither: 0" in text
     # the same files with the slow patrol marked as left the route: compare names it and where
     report.update(completed=False, end_reason="left the route (over 60 m away)", route_progress_m=412.3)
     (tmp_path / "slow" / "runs" / "procedural-901" / "oracle-noise1.json").write_text(json.dumps(report))
     assert main(["patrol-compare", str(tmp_path / "default"), str(tmp_path / "slow"), "--policy", "oracle"]) == 0
     text = capsys.readouterr().out
-    assert "completed by A only: 1, by B only: 0, by neither: 0 (exact McNemar p = 1.000" in text
+    assert "completed by A only: 1, by B only: 0, by neither: 0 (exact McNemar p = 1;" in text
     assert "A only (B's failure):\n  procedural-901 draw 1: left the route (over 60 m away) at 412 m" in text
     assert main(["patrol-compare", str(tmp_path / "default"), str(tmp_path / "slow"), "--policy", "dronet"]) == 2
     assert "has no policy row 'dronet'; its rows: oracle" in capsys.readouterr().err

@@ -90,7 +90,7 @@ def comparison_text(name_a: str, name_b: str, reports_a: dict[Key, dict], report
              f"A {name_a}: {done_a} completed with every instruction followed",
              f"B {name_b}: {done_b} completed with every instruction followed",
              f"completed by A only: {len(paired.only_a)}, by B only: {len(paired.only_b)}, by neither: "
-             f"{len(paired.both_failed)} (exact McNemar p = {paired.p_value:.3f}; "
+             f"{len(paired.both_failed)} (exact McNemar p = {paired.p_value:.3g}; "
              "below 0.05: unlikely to be chance)"]
     for title, keys, reports in (("A only (B's failure)", paired.only_a, reports_b),
                                  ("B only (A's failure)", paired.only_b, reports_a),
