@@ -1,8 +1,7 @@
 import pytest
 
 from uavpatrol.errors import UserError
-from uavpatrol.patrol.bench import parse_models, summarise, table_markdown
-from uavpatrol.patrol.compare import completed_every_instruction
+from uavpatrol.patrol.bench import completed_every_instruction, parse_models, summarise, table_markdown
 
 
 def report(d, t, completed, followed, off=1.0):

@@ -28,7 +28,6 @@ from uavpatrol.control.config import ControllerConfig
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_write_json, atomic_write_text
 from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
-from uavpatrol.patrol.compare import completed_every_instruction
 from uavpatrol.patrol.session import ORACLE, fly, load_policy, load_route
 from uavpatrol.sim.env import EnvConfig
 
@@ -86,6 +85,13 @@ def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float
     centre = (p + z2 / (2 * trials)) / denominator
     half = z * math.sqrt(p * (1 - p) / trials + z2 / (4 * trials * trials)) / denominator
     return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def completed_every_instruction(report: dict) -> bool:
+    """A patrol's outcome as the bench counts it: the route completed with every
+    instruction followed (a run that failed with an error counts as not completed)."""
+    return ("error" not in report and bool(report["completed"])
+            and report["instructions_followed"] == report["instructions_total"])
 
 
 def summarise(reports: list[dict]) -> dict:

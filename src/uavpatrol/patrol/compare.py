@@ -19,16 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from uavpatrol.errors import UserError
+from uavpatrol.patrol.bench import completed_every_instruction, run_file_name
 
 Key = tuple[str, int]
 """(world name, GPS-noise draw) of one patrol."""
-
-
-def completed_every_instruction(report: dict) -> bool:
-    """A patrol's outcome as the bench counts it: the route completed with every
-    instruction followed (a run that failed with an error counts as not completed)."""
-    return ("error" not in report and bool(report["completed"])
-            and report["instructions_followed"] == report["instructions_total"])
 
 
 def mcnemar_exact_p(only_a: int, only_b: int) -> float:
@@ -118,8 +112,6 @@ def read_bench(folder: Path, policy: str | None) -> tuple[str, dict[Key, dict]]:
         policy = (others or rows)[0]
     if policy not in rows:
         raise UserError(f"{folder} has no policy row {policy!r}; its rows: {', '.join(rows)}")
-    from uavpatrol.patrol.bench import run_file_name
-
     reports: dict[Key, dict] = {}
     for world in sorted(p for p in (folder / "runs").glob("*") if p.is_dir()):
         for draw in draws:
