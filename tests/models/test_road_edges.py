@@ -139,14 +139,14 @@ def test_bad_config_and_bad_frames_are_refused():
 
 
 def test_the_patrol_policy_refines_the_shipped_network_on_a_straight_road():
-    """The shipped network through the patrol's ModelPolicy, with and without the refinement,
+    """The shipped network through ModelPolicy (the patrols' and the runtime's), with and without the refinement,
     on world 7 flown 5 deg off a straight road's heading (one network run: the mirror
     averaging has its own tests in test_flight_prediction.py)."""
     import dataclasses
 
     from uavpatrol.cli.predict import DEFAULT_MODEL
     from uavpatrol.models.predictor import Predictor
-    from uavpatrol.patrol.runner import ModelPolicy
+    from uavpatrol.models.flight_prediction import ModelPolicy
     from uavpatrol.sim.render import render_frame
     from uavpatrol.sim.world import load_world
 

@@ -1,7 +1,8 @@
 """The prediction a flight acts on for one camera frame: the network's answer averaged with
 its answer on the mirrored frame, then refined on the road edges and checked for road
 ahead (:mod:`uavpatrol.models.road_edges`). One function, used by the simulator patrols,
-the runtime's policy and ``uavpatrol bench control``.
+the runtime's policy and ``uavpatrol bench control``; :class:`ModelPolicy` is that function
+as the policy both the simulator patrols and the flight runtime fly.
 
 Mirror averaging: the network was trained with left-right flips (``data.augment.flip``:
 direction -> -direction, translation -> -translation), so the mirrored frame is as
@@ -50,3 +51,23 @@ def flight_prediction(predictor, frame_bgr: np.ndarray, config: EdgeRefinementCo
     else:
         prediction = predictor.predict_frames([frame_bgr])[0]
     return refine_prediction(frame_bgr, prediction, config)   # config None: unchanged
+
+
+class ModelPolicy:
+    """A trained network as a flight policy: :func:`flight_prediction` on each camera frame.
+
+    ``predictor``: a :class:`uavpatrol.models.predictor.Predictor`; ``edges``: the road-edge
+    refinement of its near-straight directions (:mod:`uavpatrol.models.road_edges`), None
+    for the network's own answer; ``name``: what reports call it (default: the model's
+    name). The network sees only the image, so ``predict`` ignores the second argument
+    (the camera pose in the simulator patrols, the telemetry in the flight runtime), which
+    the oracle policies need.
+    """
+
+    def __init__(self, predictor, edges: EdgeRefinementConfig | None = None, name: str | None = None):
+        self.predictor = predictor
+        self.edges = edges
+        self.name = name or predictor.model_name
+
+    def predict(self, frame_bgr: np.ndarray, context=None) -> Prediction:
+        return flight_prediction(self.predictor, frame_bgr, self.edges)

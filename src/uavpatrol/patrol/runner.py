@@ -32,8 +32,6 @@ from uavpatrol.control.oracle import OraclePolicy
 from uavpatrol.control.state_machine import PatrolEvent, PatrolState
 from uavpatrol.geometry.camera import CameraPose
 from uavpatrol.models.decode import Prediction
-from uavpatrol.models.flight_prediction import flight_prediction
-from uavpatrol.models.road_edges import EdgeRefinementConfig
 from uavpatrol.patrol.route import Route, RouteProgress
 from uavpatrol.patrol.scores import frame_scores
 from uavpatrol.sim.env import PatrolEnv, StartPose
@@ -44,20 +42,6 @@ class PatrolPolicy(Protocol):
 
     def predict(self, frame_bgr: np.ndarray, pose: CameraPose) -> Prediction:
         """One prediction for the frame taken from ``pose`` (only the oracle may read the pose)."""
-
-
-class ModelPolicy:
-    """A trained network (:class:`uavpatrol.models.predictor.Predictor`); it sees only the
-    frame. ``edges``: the road-edge refinement of its near-straight directions
-    (:mod:`uavpatrol.models.road_edges`), None for the network's own."""
-
-    def __init__(self, predictor, name: str | None = None, edges: EdgeRefinementConfig | None = None):
-        self.predictor = predictor
-        self.name = name or predictor.model_name
-        self.edges = edges
-
-    def predict(self, frame_bgr: np.ndarray, pose: CameraPose) -> Prediction:
-        return flight_prediction(self.predictor, frame_bgr, self.edges)
 
 
 class TruthPolicy:

@@ -20,7 +20,8 @@ from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementC
 from uavpatrol.patrol.report import OverlayVideo, draw_route, write_outputs
 from uavpatrol.patrol.route import Route, generate_route, instruction_placement_warnings
 from uavpatrol.control.instruction_file import parse_instruction_entries
-from uavpatrol.patrol.runner import ModelPolicy, PatrolConfig, PatrolResult, TruthPolicy, run_patrol
+from uavpatrol.models.flight_prediction import ModelPolicy
+from uavpatrol.patrol.runner import PatrolConfig, PatrolResult, TruthPolicy, run_patrol
 from uavpatrol.sim.env import EnvConfig, PatrolEnv
 from uavpatrol.sim.map_render import render_map
 

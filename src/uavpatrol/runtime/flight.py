@@ -74,7 +74,8 @@ def load_policy(model: str, world=None, intra_op_threads: int | None = None,
     """``oracle`` (:mod:`uavpatrol.control.oracle`'s perception at the reported pose; needs
     ``world``) or a model file (``intra_op_threads``: ONNX Runtime's, None = its default)
     with the road-edge refinement ``edges`` (None: the network alone)."""
-    from uavpatrol.runtime.policy import ModelPolicy, TelemetryOraclePolicy
+    from uavpatrol.models.flight_prediction import ModelPolicy
+    from uavpatrol.runtime.policy import TelemetryOraclePolicy
 
     if model == "oracle":
         if world is None:

@@ -1,6 +1,7 @@
 """Policies: what turns a camera frame (and the drone's telemetry) into a prediction.
 
-- :class:`ModelPolicy`: a trained network through :class:`uavpatrol.models.predictor.Predictor`
+- :class:`ModelPolicy` (:mod:`uavpatrol.models.flight_prediction`, the same class the
+  simulator patrols fly): a trained network through :class:`uavpatrol.models.predictor.Predictor`
   (a RUN folder, a ``.pt`` checkpoint or an ``.onnx`` file), with the road-edge refinement
   of :mod:`uavpatrol.models.road_edges` when given one (``runtime.flight.load_policy``
   gives it unless ``--no-edge-refinement``); it looks only at the image.
@@ -20,27 +21,12 @@ from typing import Protocol
 import numpy as np
 
 from uavpatrol.models.decode import Prediction
-from uavpatrol.models.flight_prediction import flight_prediction
-from uavpatrol.models.road_edges import EdgeRefinementConfig
 from uavpatrol.runtime.messages import Telemetry
 
 
 class Policy(Protocol):
     def predict(self, image_bgr: np.ndarray, telemetry: Telemetry | None) -> Prediction:
         """One prediction for one (H, W, 3) uint8 BGR frame; may raise (the loop holds)."""
-
-
-class ModelPolicy:
-    """A trained model; ``predictor`` is a :class:`uavpatrol.models.predictor.Predictor`;
-    ``edges`` the road-edge refinement of its near-straight directions
-    (:mod:`uavpatrol.models.road_edges`), None for the network's own."""
-
-    def __init__(self, predictor, edges: EdgeRefinementConfig | None = None):
-        self.predictor = predictor
-        self.edges = edges
-
-    def predict(self, image_bgr: np.ndarray, telemetry: Telemetry | None) -> Prediction:
-        return flight_prediction(self.predictor, image_bgr, self.edges)
 
 
 class TelemetryOraclePolicy:

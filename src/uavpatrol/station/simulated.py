@@ -10,7 +10,7 @@ follows. The loop sends a camera preview with every frame (the page's >= 10 fps 
 Models (:func:`uavpatrol.runtime.flight.load_policy`): ``oracle``
 (:class:`~uavpatrol.control.oracle.OraclePolicy` at the reported pose, perception from
 simulator truth) or a RUN folder / ``.pt`` / ``.onnx`` file through
-:class:`~uavpatrol.runtime.policy.ModelPolicy`.
+:class:`~uavpatrol.models.flight_prediction.ModelPolicy`.
 
 What became of each map instruction reaches the page like every other runtime message:
 the loop publishes ``instruction`` messages on the patrol's bus, which the hub follows.
