@@ -21,6 +21,9 @@ def test_spec_names_and_validation():
     assert RecordingSpec("7", 3, 600, bends=True).name == "w0007-s003-a60-p0-b"
     assert RecordingSpec("7", 3, junctions=True, straight_on=True).name == "w0007-s003-a60-p0-j-s"
     assert RecordingSpec("7", 3, 600, side_paths=True).name == "w0007-s003-a60-p0-f"
+    assert RecordingSpec("7", 3, 600, bends=True, min_motion_px_at_1920=91).name == "w0007-s003-a60-p0-b-m91"
+    with pytest.raises(UserError, match="minimum motion"):
+        RecordingSpec("7", 3, min_motion_px_at_1920=0)
     with pytest.raises(UserError, match="only one"):
         RecordingSpec("7", 3, junctions=True, bends=True)
     with pytest.raises(UserError, match="only one"):
@@ -42,6 +45,26 @@ def test_a_recording_is_filmed_labeled_measured_and_then_skipped(tmp_path):
     assert is_finished(tmp_path, spec)
     assert build_recordings([spec], tmp_path, workers=1, progress=False) == [labeled]
     assert record(spec, tmp_path)["status"] == "already finished"
+
+
+def test_a_larger_minimum_motion_pairs_each_frame_with_a_later_one(tmp_path):
+    """The labeler's pair rule through a real recording: at 60 px (at 1920 px width) rather
+    than the paper's 20 every labelled frame pairs with a later frame than before."""
+    import csv
+
+    def pairs(spec):
+        assert record(spec, tmp_path)["status"] == "labeled"
+        labeled = tmp_path / spec.name / "labeled"
+        meta = json.loads((labeled / "meta.json").read_text())
+        rows = list(csv.DictReader((labeled / "labels.csv").open()))
+        return meta, {int(r["frame"]): int(r["pair_frame"]) for r in rows}
+
+    paper, paper_pairs = pairs(RecordingSpec("21", seed=4, frames=90))
+    far, far_pairs = pairs(RecordingSpec("21", seed=4, frames=90, min_motion_px_at_1920=60))
+    assert paper["min_motion_px"] == pytest.approx(20 * paper["frame_width_px"] / 1920)
+    assert far["min_motion_px"] == pytest.approx(60 * far["frame_width_px"] / 1920)
+    assert len(far_pairs) >= 10
+    assert all(pair > paper_pairs[frame] for frame, pair in far_pairs.items())
 
 
 def test_held_out_worlds_need_the_flag(tmp_path, capsys):

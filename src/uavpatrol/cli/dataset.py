@@ -37,6 +37,9 @@ def register(subparsers) -> None:
     build.add_argument("--loose-tracking", action="store_true",
                        help="film with a loose camera operator: the navigator wanders across the frame and the "
                             "heading drifts up to 40 deg off the walk (the road off-centre, as after a drift)")
+    build.add_argument("--min-motion", type=float, default=20.0, metavar="PX",
+                       help="the labeler's minimum walker motion of a pair, px at 1920 px width (default 20, "
+                            "the paper's; ~91 labels the direction to the walker 4 m on at 60 m)")
     build.add_argument("--workers", type=int, default=2, help="parallel worker processes (default 2)")
     build.add_argument("--held-out", action="store_true",
                        help="required for world seeds >= 1000 (evaluation data only, never for training)")
@@ -66,7 +69,7 @@ def run_build(args) -> int:
     specs = [RecordingSpec(str(w), args.seed + i, args.frames, next(altitudes), next(pitches),
                            not args.no_photometric, args.keep_video, junctions=args.junctions,
                            bends=args.bends, straight_on=args.straight_on, side_paths=args.side_paths,
-                           loose_tracking=args.loose_tracking)
+                           loose_tracking=args.loose_tracking, min_motion_px_at_1920=args.min_motion)
              for i, w in enumerate(worlds)]
     folders = build_recordings(specs, args.out, args.workers, progress=not args.quiet)
     print(f"{len(folders)} labeled recordings under {args.out}:")

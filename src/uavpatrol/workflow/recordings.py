@@ -58,12 +58,19 @@ class RecordingSpec:
     shallow angle, and take the path (``lead_into="side-path"``, :func:`uavpatrol.sim.navigator.side_path_branch`)."""
     loose_tracking: bool = False
     """Film with :data:`uavpatrol.sim.tracking_drone.LOOSE_TRACKING` (the navigator off-centre)."""
+    min_motion_px_at_1920: float = 20.0
+    """The labeler's minimum walker motion of a pair [px at 1920 px width]
+    (:class:`uavpatrol.labeling.pipeline.LabelConfig`; 20, the paper's, ~0.9 m at 60 m).
+    Larger values label each frame with the direction to where the walker is further on
+    (~91 px: 4 m at 60 m), a label that looks ahead at corners (docs/benchmarks.md, session 16)."""
 
     def __post_init__(self):
         if self.frames < 30:
             raise UserError(f"a recording needs at least 30 frames, got {self.frames}")
         if not 0.0 <= self.pitch_deg <= 45.0:
             raise UserError(f"camera pitch must lie in 0..45 deg, got {self.pitch_deg}")
+        if not self.min_motion_px_at_1920 > 0:
+            raise UserError(f"minimum motion must be positive, got {self.min_motion_px_at_1920} px")
         if sum((self.junctions, self.bends, self.side_paths)) > 1:
             raise UserError("a recording starts before a junction, a bend or a side path, only one: "
                             "build --junctions, --bends and --side-paths recordings apart")
@@ -73,7 +80,8 @@ class RecordingSpec:
         world = Path(self.world).stem if not str(self.world).isdigit() else f"w{int(self.world):04d}"
         return (f"{world}-s{self.seed:03d}-a{self.altitude_m:g}-p{self.pitch_deg:g}" + ("-j" if self.junctions else "")
                 + ("-b" if self.bends else "") + ("-f" if self.side_paths else "") + ("-s" if self.straight_on else "")
-                + ("-l" if self.loose_tracking else ""))
+                + ("-l" if self.loose_tracking else "")
+                + (f"-m{self.min_motion_px_at_1920:g}" if self.min_motion_px_at_1920 != 20.0 else ""))
 
 
 def parse_seed_ranges(text: str) -> list[int]:
@@ -135,7 +143,8 @@ def record(spec: RecordingSpec, root) -> dict:
     if not video.is_file():
         raise UserError(f"{observation} has no video.mp4 (it was removed after an earlier run); "
                         f"delete {folder} and build again")
-    summary = label_video(video, first_box(truth), labeled, LabelConfig(), road_widths(truth))
+    summary = label_video(video, first_box(truth), labeled,
+                          LabelConfig(min_motion_px_at_1920=spec.min_motion_px_at_1920), road_widths(truth))
     metrics, _, _ = write_report(labeled, truth, None, None)
     if not spec.keep_video:
         video.unlink()
