@@ -43,7 +43,8 @@ from uavpatrol.errors import UserError
 from uavpatrol.geometry.homography import apply_homography
 from uavpatrol.labeling.crops import crop_ahead
 from uavpatrol.labeling.frames import FrameSource
-from uavpatrol.labeling.labels import LabelRules, beyond_stop_distance, label_from_centres, smooth_directions
+from uavpatrol.labeling.labels import (MIN_MOTION_PX_AT_REFERENCE, LabelRules, beyond_stop_distance, label_from_centres,
+                                      smooth_directions)
 from uavpatrol.labeling.matching import FlowConfig, FlowMatcher, SiftConfig, SiftMatcher
 from uavpatrol.labeling.tracker import CsrtTracker, PatchTracker, PatchTrackerConfig
 from uavpatrol.labeling.writer import DatasetWriter
@@ -58,7 +59,7 @@ class LabelConfig:
     navigator has not moved the minimum motion after this many frames is skipped."""
 
     method: str = "fast"
-    min_motion_px_at_1920: float = 20.0
+    min_motion_px_at_1920: float = MIN_MOTION_PX_AT_REFERENCE
     smoothing_window: int | None = None
     max_pair_frames: int = 150
     image_format: str = "png"

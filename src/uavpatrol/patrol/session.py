@@ -16,11 +16,11 @@ from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.oracle import OraclePolicy
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_output_dir
+from uavpatrol.models.flight_prediction import ModelPolicy
 from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
 from uavpatrol.patrol.report import OverlayVideo, draw_route, write_outputs
 from uavpatrol.patrol.route import Route, generate_route, instruction_placement_warnings
 from uavpatrol.control.instruction_file import parse_instruction_entries
-from uavpatrol.models.flight_prediction import ModelPolicy
 from uavpatrol.patrol.runner import PatrolConfig, PatrolResult, TruthPolicy, run_patrol
 from uavpatrol.sim.env import EnvConfig, PatrolEnv
 from uavpatrol.sim.map_render import render_map

@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from uavpatrol.errors import UserError
+from uavpatrol.labeling.labels import MIN_MOTION_PX_AT_REFERENCE
 
 
 JUNCTION_LEAD_M = (10.0, 30.0)
@@ -58,7 +59,7 @@ class RecordingSpec:
     shallow angle, and take the path (``lead_into="side-path"``, :func:`uavpatrol.sim.navigator.side_path_branch`)."""
     loose_tracking: bool = False
     """Film with :data:`uavpatrol.sim.tracking_drone.LOOSE_TRACKING` (the navigator off-centre)."""
-    min_motion_px_at_1920: float = 20.0
+    min_motion_px_at_1920: float = MIN_MOTION_PX_AT_REFERENCE
     """The labeler's minimum walker motion of a pair [px at 1920 px width]
     (:class:`uavpatrol.labeling.pipeline.LabelConfig`; 20, the paper's, ~0.9 m at 60 m).
     Larger values label each frame with the direction to where the walker is further on
@@ -69,8 +70,9 @@ class RecordingSpec:
             raise UserError(f"a recording needs at least 30 frames, got {self.frames}")
         if not 0.0 <= self.pitch_deg <= 45.0:
             raise UserError(f"camera pitch must lie in 0..45 deg, got {self.pitch_deg}")
-        if not self.min_motion_px_at_1920 > 0:
-            raise UserError(f"minimum motion must be positive, got {self.min_motion_px_at_1920} px")
+        from uavpatrol.labeling.pipeline import LabelConfig
+
+        LabelConfig(min_motion_px_at_1920=self.min_motion_px_at_1920)   # the labeler's own check, before filming
         if sum((self.junctions, self.bends, self.side_paths)) > 1:
             raise UserError("a recording starts before a junction, a bend or a side path, only one: "
                             "build --junctions, --bends and --side-paths recordings apart")
@@ -81,7 +83,7 @@ class RecordingSpec:
         return (f"{world}-s{self.seed:03d}-a{self.altitude_m:g}-p{self.pitch_deg:g}" + ("-j" if self.junctions else "")
                 + ("-b" if self.bends else "") + ("-f" if self.side_paths else "") + ("-s" if self.straight_on else "")
                 + ("-l" if self.loose_tracking else "")
-                + (f"-m{self.min_motion_px_at_1920:g}" if self.min_motion_px_at_1920 != 20.0 else ""))
+                + (f"-m{self.min_motion_px_at_1920:g}" if self.min_motion_px_at_1920 != MIN_MOTION_PX_AT_REFERENCE else ""))
 
 
 def parse_seed_ranges(text: str) -> list[int]:
