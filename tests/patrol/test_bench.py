@@ -51,6 +51,8 @@ def test_held_out_and_tuning_worlds_are_kept_apart(tmp_path):
     s = summarise([report(0.9, 0.8, True, 3)])
     assert "2 tuning worlds (seeds 900-901)" in table_markdown({"x": s}, [900, 901])
     assert "2 held-out worlds (seeds 1000-1001)" in table_markdown({"x": s}, [1000, 1001])
+    assert "1 km routes with 3 instructions (and one on every sharp corner of the route), 60 m" in table_markdown(
+        {"x": s}, [1000, 1001], corners=True)
 
 
 def test_edge_refinement_variants_name_the_rows():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from uavpatrol.control.instructions import Instruction
-from uavpatrol.patrol.route import Route, generate_route, instruction_placement_warnings
+from uavpatrol.patrol.route import Route, corner_instructions, generate_route, instruction_placement_warnings
 from uavpatrol.sim.generator import generate_road_network
 
 
@@ -58,13 +58,39 @@ def test_impossible_route_says_so(network):
 def test_map_points_off_every_junction_are_reported(network):
     node = network.junctions()[0]
     x, y = (float(v) for v in network.nodes[node])
-    others = np.array([network.nodes[n] for n in network.junctions()[1:]], float)
+    others = np.array([network.nodes[n] for n in network.junctions()[1:] + network.corners()], float)
     assert np.min(np.linalg.norm(others - (x + 12.0, y + 16.0), axis=1)) > 20.0  # the nearest stays this one
     instructions = [Instruction(yaw_rad=0.0, point_m=(x + 3.0, y + 4.0)),             # 5 m off: fine
                     Instruction(yaw_rad=0.0, point_m=(x + 12.0, y + 16.0), label="east at the mill"),  # 20 m off
                     Instruction(turn_rad=math.pi / 2)]                                  # no point: nothing to check
     (warning,) = instruction_placement_warnings(instructions, network)
     assert warning.startswith(f"map instruction 2 (east at the mill) at ({x + 12:.0f}, {y + 16:.0f}) m lies 20 m "
-                              f"from the nearest junction (node {node} at ({x:.0f}, {y:.0f}) m)")
-    assert "place the point on the junction" in warning
+                              f"from the nearest junction or sharp corner (node {node} at ({x:.0f}, {y:.0f}) m)")
+    assert "place the point on the junction or corner" in warning
     assert instruction_placement_warnings(instructions, network, max_m=25.0) == []
+
+
+def test_a_map_point_on_a_sharp_corner_is_well_placed(network):
+    """A corner of one road is where an instruction makes the drone turn rather than fly on."""
+    corner = network.corners()[0]
+    x, y = (float(v) for v in network.nodes[corner])
+    assert instruction_placement_warnings([Instruction(yaw_rad=0.0, point_m=(x + 3.0, y + 4.0))], network) == []
+
+
+def test_corner_instructions_point_along_the_road_after_each_sharp_corner_of_the_route():
+    from uavpatrol.sim.roads import Road, RoadNetwork
+
+    # east 100 m to node 1 (an L: on north), north 100 m to node 2 (20 deg to the right: no corner),
+    # then on to node 3
+    nodes = {0: (0.0, 0.0), 1: (100.0, 0.0), 2: (100.0, 100.0),
+             3: (100.0 + 100 * math.sin(math.radians(20)), 100.0 + 100 * math.cos(math.radians(20)))}
+    roads = RoadNetwork(nodes, [Road(0, 0, 1, np.array([nodes[0], nodes[1]]), 6.0),
+                                Road(1, 2, 1, np.array([nodes[2], nodes[1]]), 6.0),   # drawn north to south
+                                Road(2, 2, 3, np.array([nodes[2], nodes[3]]), 6.0)])
+    route = Route((10.0, 0.0), 0.0, 10.0, ((0, True), (1, False), (2, True)), nodes[3], 280.0, (), ())
+    (corner,) = corner_instructions(route, roads)
+    assert corner.point_m == (100.0, 0.0)
+    assert corner.yaw_rad == pytest.approx(math.pi / 2)   # north, along road 1 walked from its end
+    assert corner.label == "corner 1"
+    assert corner_instructions(route, roads, min_turn_rad=math.radians(15))[1].yaw_rad == pytest.approx(
+        math.radians(70))                                 # node 2 counts at 15 deg: 20 deg right of north

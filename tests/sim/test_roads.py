@@ -37,6 +37,19 @@ def test_junctions_branches_and_lengths():
     assert back.heading_rad == pytest.approx(math.pi)
 
 
+def test_sharp_corners_are_nodes_of_two_roads_where_the_way_on_turns_45_deg_or_more():
+    # from node 0 east to node 1, then on to nodes 2-5 (an L, a straight node, a 30 deg and a 50 deg bend)
+    nodes = {0: (0.0, 0.0), 1: (100.0, 0.0), 2: (100.0, 100.0), 3: (100.0, 200.0),
+             4: (100.0 + 100 * math.sin(math.radians(30)), 200.0 + 100 * math.cos(math.radians(30))),
+             5: (0.0, 0.0)}
+    nodes[5] = (nodes[4][0] + 100 * math.sin(math.radians(80)), nodes[4][1] + 100 * math.cos(math.radians(80)))
+    net = RoadNetwork(nodes, [Road(i, i, i + 1, np.array([nodes[i], nodes[i + 1]]), 6.0) for i in range(5)])
+    assert sorted(net.corners()) == [1, 4]         # 90 deg at node 1, 50 deg at node 4; node 2 straight, 3 30 deg
+    assert sorted(net.corners(math.radians(25))) == [1, 3, 4]
+    assert net.corners(math.radians(91)) == []
+    assert cross_network().corners() == []          # a junction of four roads is no corner
+
+
 def test_point_at_along_a_bent_road():
     nodes = {0: (0.0, 0.0), 1: (10.0, 10.0)}
     net = RoadNetwork(nodes, [Road(0, 0, 1, np.array([(0.0, 0.0), (10.0, 0.0), (10.0, 10.0)]), 4.0)])

@@ -112,6 +112,18 @@ def test_runtime_instruction_progress_moves_the_marker_it_names():
     assert changes == ["instructions"] * 3
 
 
+def test_a_marker_beside_a_sharp_corner_is_snapped_onto_the_corner():
+    from uavpatrol.sim.roads import Road, RoadNetwork
+    from uavpatrol.station.maps import MapView
+
+    nodes = {0: (0.0, 0.0), 1: (100.0, 0.0), 2: (100.0, 100.0)}  # one road east, then north: an L at node 1
+    roads = RoadNetwork(nodes, [Road(0, 0, 1, np.array([nodes[0], nodes[1]]), 6.0),
+                                Road(1, 1, 2, np.array([nodes[1], nodes[2]]), 6.0)])
+    mission = Mission(map_view=MapView(roads=roads))
+    assert place(mission, "left", 97.0, -4.0) == (
+        True, "instruction #1 left placed at (100, 0) m (snapped 5 m onto corner 1)")
+
+
 def test_a_marker_near_a_junction_of_the_worlds_map_is_snapped_onto_it_and_one_off_every_junction_warned_about():
     from uavpatrol.sim.roads import Road, RoadNetwork
     from uavpatrol.station.maps import MapView
@@ -124,8 +136,8 @@ def test_a_marker_near_a_junction_of_the_worlds_map_is_snapped_onto_it_and_one_o
     assert (mission.instruction_views()[0]["x_m"], mission.instruction_views()[0]["y_m"]) == (0.0, 0.0)
     assert place(mission, "right", 20.0, 15.0) == (
         True, "instruction #2 right placed at (20, 15) m; warning: instruction #2 right at (20, 15) m lies 25 m "
-              "from the nearest junction (node 0 at (0, 0) m); its turn waits for its point and then follows the "
-              "line through it, so place the point on the junction")
+              "from the nearest junction or sharp corner (node 0 at (0, 0) m); its turn waits for its point and "
+              "then follows the line through it, so place the point on the junction or corner")
     assert mission.instruction_views()[1]["x_m"] == 20.0  # 25 m off: left where it was put
     ok, text = mission.handle({"type": "instruction_move", "id": 2, "x_m": 0.0, "y_m": -6.0})
     assert ok and text == "instruction #2 right moved to (0, 0) m (snapped 6 m onto junction 0)"

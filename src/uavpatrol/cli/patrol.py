@@ -68,6 +68,9 @@ def register(subparsers) -> None:
     bench.add_argument("--controller", type=Path, default=None, metavar="FILE",
                        help="JSON object of controller constants (control/config.py) for every flight, "
                             "to compare a controller with the defaults on the same worlds")
+    bench.add_argument("--corner-instructions", action="store_true",
+                       help="also give every route a map instruction on each sharp corner it turns at (one road "
+                            "turning 45 deg or more), as a user who knows the road would; not the issue's protocol")
     bench.set_defaults(handler=run_bench)
 
     compare = subparsers.add_parser(
@@ -120,7 +123,7 @@ def run_bench(args: argparse.Namespace) -> int:
     table = patrol_bench(parse_models(args.models), args.worlds, args.first_seed, args.out, threads=args.threads,
                          tuning=args.tuning, edge_refinement=args.edge_refinement,
                          noise_seeds=args.noise_seeds, jobs=args.jobs, controller=controller,
-                         first_noise_draw=args.first_noise_draw)
+                         first_noise_draw=args.first_noise_draw, corners=args.corner_instructions)
     print(table)
     print(f"written to {args.out}")
     return 0

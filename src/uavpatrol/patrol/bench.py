@@ -28,6 +28,7 @@ from uavpatrol.control.config import ControllerConfig
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_write_json, atomic_write_text
 from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
+from uavpatrol.patrol.route import corner_instructions
 from uavpatrol.patrol.session import ORACLE, fly, load_policy, load_route
 from uavpatrol.sim.env import EnvConfig
 
@@ -114,13 +115,15 @@ def summarise(reports: list[dict]) -> dict:
     }
 
 
-def table_markdown(summary: dict[str, dict], worlds: list[int], noise_seeds: int = 1, first_draw: int = 0) -> str:
+def table_markdown(summary: dict[str, dict], worlds: list[int], noise_seeds: int = 1, first_draw: int = 0,
+                   corners: bool = False) -> str:
     kind = "held-out" if worlds[0] >= HELD_OUT_FIRST_SEED else "tuning"
     which = f" {first_draw}-{first_draw + noise_seeds - 1}" if first_draw > 0 else ""
     draws = (f" x {noise_seeds} draws{which} of GPS noise ({len(worlds) * noise_seeds} patrols per policy)"
              if noise_seeds > 1 else (f", GPS-noise draw {first_draw}" if first_draw > 0 else ""))
     lines = [f"Closed-loop patrols on {len(worlds)} {kind} worlds (seeds {worlds[0]}-{worlds[-1]}){draws}, "
-             "1 km routes with 3 instructions, 60 m, GPS noise on.", "",
+             "1 km routes with 3 instructions" + (" (and one on every sharp corner of the route)" if corners else "")
+             + ", 60 m, GPS noise on.", "",
              "| policy | direction score | translation score | completed, every instruction followed | "
              "instructions followed | off road [s] | distance [m] |", "|---|---|---|---|---|---|---|"]
     for name, s in summary.items():
@@ -174,14 +177,15 @@ def _fly_world(task: tuple) -> tuple[str, list[tuple[str, dict]]]:
     """Every policy variant on one world's route under one GPS-noise draw: (world name, [(row name, report)])."""
     from uavpatrol.sim.world import load_world
 
-    seed, noise_index, variants, threads, controller = task
+    seed, noise_index, variants, threads, controller, corners = task
     world = load_world(seed)
     route = load_route("auto", world, seed)
+    instructions = list(route.instructions) + (list(corner_instructions(route, world.roads)) if corners else [])
     results = []
     for name, (spec, edges) in variants.items():
         policy = load_policy(spec, world, threads, edges)
         try:
-            report = fly(world, policy, route, list(route.instructions), [], controller, EnvConfig(),
+            report = fly(world, policy, route, instructions, [], controller, EnvConfig(),
                          flight_seed(seed, noise_index)).report
         except (RuntimeError, ValueError) as exc:
             report = {"error": f"{type(exc).__name__}: {exc}"}
@@ -199,10 +203,12 @@ def _fly_task(task: tuple) -> tuple[tuple, tuple[str, list[tuple[str, dict]]]]:
 def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path, threads: int | None = None,
                  progress: bool = True, tuning: bool = False, edge_refinement: str = "on",
                  noise_seeds: int = 1, jobs: int = 1, controller: ControllerConfig | None = None,
-                 first_noise_draw: int = 0) -> str:
+                 first_noise_draw: int = 0, corners: bool = False) -> str:
     """Fly every model on every world (``noise_seeds`` times each, under as many draws of
     GPS noise from draw ``first_noise_draw`` on), ``jobs`` worlds at once, every flight with
     ``controller`` (the defaults when None); returns the markdown table (also written to ``out``).
+    ``corners``: every route also gets a map instruction on each sharp corner it turns at
+    (:func:`uavpatrol.patrol.route.corner_instructions`), besides its junction instructions.
 
     Seeds from :data:`HELD_OUT_FIRST_SEED` up are held out for evaluation; ``tuning``
     instead requires every seed to lie below it (worlds for tuning controllers and views).
@@ -226,7 +232,7 @@ def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path
     variants = policy_variants(models, edge_refinement)
     out = Path(out)
     seeds = list(range(first_seed, first_seed + worlds))
-    tasks = [(seed, k, variants, threads, controller) for k in draws for seed in seeds]
+    tasks = [(seed, k, variants, threads, controller, corners) for k in draws for seed in seeds]
     bar = None
     if progress:
         from tqdm import tqdm
@@ -259,13 +265,13 @@ def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path
         for name, report in flown[task[:2]]:
             reports[name].append(report)
     summary = {name: summarise(r) for name, r in reports.items()}
-    table = table_markdown(summary, seeds, noise_seeds, first_noise_draw)
+    table = table_markdown(summary, seeds, noise_seeds, first_noise_draw, corners)
     atomic_write_text(out / "table.md", table + "\n")
     atomic_write_json(out / "table.json", {"worlds": seeds, "noise_seeds": noise_seeds,
                                            "noise_draws": draws,
                                            "flight_seeds": [[flight_seed(s, k) for k in draws] for s in seeds],
                                            "models": models, "edge_refinement": edge_refinement,
-                                           "controller": controller.to_dict(),
+                                           "controller": controller.to_dict(), "corner_instructions": corners,
                                            "summary": summary,
                                            "paper": [{"name": n, "direction_score": d, "translation_score": t}
                                                      for n, d, t in PAPER_ROWS]})

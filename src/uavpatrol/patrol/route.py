@@ -31,7 +31,7 @@ import numpy as np
 
 from uavpatrol.control.instructions import Instruction, instruction_from_dict
 from uavpatrol.geometry.conventions import wrap_angle_rad
-from uavpatrol.sim.roads import RoadNetwork
+from uavpatrol.sim.roads import CORNER_MIN_TURN_RAD, RoadNetwork
 
 ROUTE_FORMAT = "uavpatrol-route/1"
 STRAIGHT_MAX_RAD = math.radians(30)
@@ -217,6 +217,25 @@ def _try_route(roads, rng, long_roads, length_m, turns, radius_m, p_turn) -> Rou
                  tuple(float(v) for v in line[-1]), route.length_m, route.instructions, route.junctions)
 
 
+def corner_instructions(route: Route, roads: RoadNetwork,
+                        min_turn_rad: float = CORNER_MIN_TURN_RAD) -> tuple[Instruction, ...]:
+    """A map instruction on every sharp corner (:meth:`RoadNetwork.corners`) the route turns
+    at, pointing along the road after it (its first 15 m), in route order: what a user who
+    knows the road gives besides the junction turns, since at a corner of one road the
+    network often shows the road straight ahead until the drone is over it."""
+    corners = set(roads.corners(min_turn_rad))
+    found = []
+    for (road_id, from_start), (next_id, next_from_start) in zip(route.legs[:-1], route.legs[1:]):
+        road = roads.road(road_id)
+        node = road.end_node if from_start else road.start_node
+        if node in corners:
+            x, y = roads.nodes[node]
+            yaw = _heading_along(leg_points(roads, next_id, next_from_start), 15.0)
+            found.append(Instruction(yaw_rad=float(wrap_angle_rad(yaw)), point_m=(float(x), float(y)),
+                                     label=f"corner {node}"))
+    return tuple(found)
+
+
 def _turn_word(turn_rad: float) -> str:
     turn = math.degrees(float(wrap_angle_rad(turn_rad)))
     if abs(turn) <= 30:
@@ -271,7 +290,7 @@ class RouteProgress:
 def instruction_placement_warnings(instructions, roads: RoadNetwork,
                                    max_m: float = JUNCTION_PLACEMENT_M) -> list[str]:
     """A sentence for each map instruction whose point lies more than ``max_m`` from every
-    junction of ``roads`` (see :func:`placement_warning`)."""
+    junction and sharp corner of ``roads`` (see :func:`placement_warning`)."""
     warnings = []
     for number, instruction in enumerate(instructions, start=1):
         if instruction.point_m is None:
@@ -283,28 +302,30 @@ def instruction_placement_warnings(instructions, roads: RoadNetwork,
     return warnings
 
 
-def nearest_junction(point_m, roads: RoadNetwork) -> tuple[int, tuple[float, float], float] | None:
-    """``(node, (x, y) [m], distance [m])`` of the junction of ``roads`` nearest the point
-    (x, y) [m]; None for a network without junctions."""
-    nodes = roads.junctions()
+def nearest_turn_point(point_m, roads: RoadNetwork) -> tuple[int, tuple[float, float], float, str] | None:
+    """``(node, (x, y) [m], distance [m], "junction" | "corner")`` of the junction or sharp
+    corner (:meth:`RoadNetwork.corners`) of ``roads`` nearest the point (x, y) [m]: the places
+    a map instruction's turn belongs. None for a network with neither."""
+    nodes = [(n, "junction") for n in roads.junctions()] + [(n, "corner") for n in roads.corners()]
     if not nodes:
         return None
-    where = np.array([roads.nodes[n] for n in nodes], float)
+    where = np.array([roads.nodes[n] for n, _ in nodes], float)
     distances = np.linalg.norm(where - np.asarray(point_m, float), axis=1)
     k = int(np.argmin(distances))
-    return int(nodes[k]), (float(where[k][0]), float(where[k][1])), float(distances[k])
+    return int(nodes[k][0]), (float(where[k][0]), float(where[k][1])), float(distances[k]), nodes[k][1]
 
 
 def placement_warning(name: str, point_m, roads: RoadNetwork, max_m: float = JUNCTION_PLACEMENT_M) -> str | None:
     """Why the map point ``point_m`` (x, y) [m] of the instruction called ``name`` is badly
-    placed, or None: more than ``max_m`` from every junction of ``roads``, its turn waits
-    for the point and the drone is then steered onto the line through it, so a point
-    beside the junction flies the drone beside the road. None for a network without junctions."""
-    nearest = nearest_junction(point_m, roads)
+    placed, or None: more than ``max_m`` from every junction and sharp corner of ``roads``,
+    its turn waits for the point and the drone is then steered onto the line through it, so
+    a point beside the junction flies the drone beside the road. None for a network with
+    neither."""
+    nearest = nearest_turn_point(point_m, roads)
     if nearest is None or nearest[2] <= max_m:
         return None
-    node, (jx, jy), distance = nearest
+    node, (jx, jy), distance, _ = nearest
     x, y = point_m
     return (f"{name} at ({x:.0f}, {y:.0f}) m lies {distance:.0f} m from the nearest "
-            f"junction (node {node} at ({jx:.0f}, {jy:.0f}) m); its turn waits for its point "
-            f"and then follows the line through it, so place the point on the junction")
+            f"junction or sharp corner (node {node} at ({jx:.0f}, {jy:.0f}) m); its turn waits for its point "
+            f"and then follows the line through it, so place the point on the junction or corner")

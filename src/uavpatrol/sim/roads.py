@@ -13,6 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 SURFACES = ("asphalt", "concrete", "paving", "dirt", "gravel")
+CORNER_MIN_TURN_RAD = math.radians(45)
+"""A node where exactly two roads meet is a sharp corner if the way on turns by at least
+this [rad] there (measured over each road's first 5 m)."""
 
 
 @dataclass(frozen=True)
@@ -172,6 +175,17 @@ class RoadNetwork:
     def junctions(self) -> list[int]:
         """Nodes where three or more roads meet."""
         return [n for n, b in self._branches.items() if len(b) >= 3]
+
+    def corners(self, min_turn_rad: float = CORNER_MIN_TURN_RAD) -> list[int]:
+        """Nodes where exactly two roads meet and the way on turns by at least
+        ``min_turn_rad`` [rad]: sharp corners of one road (0 = straight on)."""
+        found = []
+        for node, branches in self._branches.items():
+            if len(branches) == 2:
+                between = abs(math.remainder(branches[0].heading_rad - branches[1].heading_rad, 2 * math.pi))
+                if math.pi - between >= min_turn_rad:
+                    found.append(node)
+        return found
 
     def dead_ends(self) -> list[int]:
         return [n for n, b in self._branches.items() if len(b) == 1]

@@ -134,23 +134,24 @@ class Mission:
 
     def _snap(self, x_m: float, y_m: float) -> tuple[tuple[float, float], str]:
         """The marker's point and what was done to it: on a simulator world's map, a point
-        within ``JUNCTION_PLACEMENT_M`` of a junction goes onto the junction (a click lands
-        a few metres beside it, and the turn waits for the point and then follows the line
-        through it), said as ``" (snapped N m onto junction K)"``; elsewhere it stays."""
+        within ``JUNCTION_PLACEMENT_M`` of a junction or sharp corner goes onto it (a click
+        lands a few metres beside it, and the turn waits for the point and then follows the
+        line through it), said as ``" (snapped N m onto junction K)"`` (or ``corner K``);
+        elsewhere it stays."""
         roads = getattr(self.map, "roads", None)
         if roads is None:
             return (x_m, y_m), ""
-        from uavpatrol.patrol.route import JUNCTION_PLACEMENT_M, nearest_junction
+        from uavpatrol.patrol.route import JUNCTION_PLACEMENT_M, nearest_turn_point
 
-        nearest = nearest_junction((x_m, y_m), roads)
+        nearest = nearest_turn_point((x_m, y_m), roads)
         if nearest is None or nearest[2] > JUNCTION_PLACEMENT_M or nearest[2] == 0.0:
             return (x_m, y_m), ""
-        node, point, distance = nearest
-        return point, f" (snapped {distance:.0f} m onto junction {node})"
+        node, point, distance, kind = nearest
+        return point, f" (snapped {distance:.0f} m onto {kind} {node})"
 
     def _placement(self, ins: MapInstruction) -> str:
         """``"; warning: ..."`` when the map is a simulator world's and the marker lies off
-        every junction (:func:`uavpatrol.patrol.route.placement_warning`), else ``""``."""
+        every junction and sharp corner (:func:`uavpatrol.patrol.route.placement_warning`), else ``""``."""
         roads = getattr(self.map, "roads", None)
         if roads is None:
             return ""
