@@ -148,3 +148,28 @@ def test_patrol_bench_refuses_a_bad_controller_file_before_it_flies(tmp_path, ca
     err = capsys.readouterr().err
     assert f"controller file {bad}: " in err and "cruise_speed_mps" in err and err.count("\n") == 1
     assert not out.exists()
+
+
+def test_corner_instructions_are_added_on_the_sharp_corner_the_route_turns_at(tmp_path, capsys):
+    """An L: two 250 m roads meeting at 90 deg, a node of two roads (no junction)."""
+    lon, lat = CENTRE
+    dlat, dlon = DLAT * 250.0 / 300.0, DLON * 250.0 / 300.0
+    features = [{"type": "Feature", "properties": {"highway": "residential", "width": 8},
+                 "geometry": {"type": "LineString", "coordinates": line}}
+                for line in ([[lon - dlon, lat], [lon, lat]], [[lon, lat], [lon, lat + dlat]])]
+    world = tmp_path / "l.geojson"
+    world.write_text(json.dumps({"type": "FeatureCollection", "features": features}))
+    reports = {}
+    for name, extra in (("plain", []), ("corners", ["--corner-instructions"])):
+        out = tmp_path / name
+        assert main(["patrol", "--world", str(world), "--model", "oracle", "--route-length", "300", "--turns", "0",
+                     "--seed", "5", "--map-px", "0", "--no-video", "--out", str(out), "--no-progress",
+                     *extra]) == 0
+        reports[name] = json.loads((out / "report.json").read_text())
+    assert reports["plain"]["corner_instructions"] == [] and reports["plain"]["instruction_outcomes"] == {}
+    (corner,) = reports["corners"]["corner_instructions"]
+    assert corner["label"] == "corner 1" and corner["yaw_deg"] == pytest.approx(-180.0)
+    # the route runs north to south, then turns west at the corner: carried out, no warning
+    assert reports["corners"]["instruction_outcomes"] == {"done": 1} and reports["corners"]["warnings"] == []
+    assert reports["corners"]["completed"] and (reports["corners"]["instructions_total"] == 0)
+    assert "instructions 0/0 (+ 1 on sharp corners)" in capsys.readouterr().out

@@ -24,6 +24,10 @@ def register(subparsers) -> None:
     parser.add_argument("--turns", type=int, default=3, help="auto route junction instructions (default 3)")
     parser.add_argument("--instructions", metavar="FILE",
                         help="instructions JSON (see uavpatrol.patrol.runner); default: the route's own")
+    parser.add_argument("--corner-instructions", action="store_true",
+                        help="also a map instruction on each sharp corner the route turns at (one road turning "
+                             "45 deg or more), after the others: at such corners the network often shows the "
+                             "road straight ahead until the drone is over them (docs/flying-safely.md)")
     parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder (replaced)")
     parser.add_argument("--seed", type=int, help="route and episode seed (default: the world's seed)")
     parser.add_argument("--altitude", type=float, default=60.0, help="flight altitude [m] (default 60)")
@@ -106,13 +110,19 @@ def run(args: argparse.Namespace) -> int:
                               map_px=args.map_px, threads=args.threads, progress=not args.no_progress,
                               route_length_m=args.route_length, turns=args.turns,
                               edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT,
-                              on_warning=lambda text: print(f"warning: {text}", file=sys.stderr))
+                              corners=args.corner_instructions, on_warning=lambda text: print(f"warning: {text}", file=sys.stderr))
     print(f"direction score {report['direction_score']:.1%}, translation score {report['translation_score']:.1%}, "
           f"{report['distance_m']:.0f} m, completed {report['completed']}, instructions "
-          f"{report['instructions_followed']}/{report['instructions_total']}, off road {report['off_road_s']:.1f} s "
+          f"{report['instructions_followed']}/{report['instructions_total']}"
+          f"{_corners_text(report)}, off road {report['off_road_s']:.1f} s "
           f"({report['end_reason']})")
     print(f"written to {args.out}")
     return 0
+
+
+def _corners_text(report: dict) -> str:
+    n = len(report.get("corner_instructions", []))
+    return f" (+ {n} on sharp corners)" if n else ""
 
 
 def run_bench(args: argparse.Namespace) -> int:

@@ -19,7 +19,7 @@ from uavpatrol.fileio import atomic_output_dir
 from uavpatrol.models.flight_prediction import ModelPolicy
 from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
 from uavpatrol.patrol.report import OverlayVideo, draw_route, write_outputs
-from uavpatrol.patrol.route import Route, generate_route, instruction_placement_warnings
+from uavpatrol.patrol.route import Route, corner_instructions, generate_route, instruction_placement_warnings
 from uavpatrol.control.instruction_file import parse_instruction_entries
 from uavpatrol.patrol.runner import PatrolConfig, PatrolResult, TruthPolicy, run_patrol
 from uavpatrol.sim.env import EnvConfig, PatrolEnv
@@ -92,15 +92,19 @@ def patrol_to_folder(world, policy_spec: str, out: Path, route_spec: str = "auto
                      env_config: EnvConfig | None = None, video: bool = True, map_px: int = 1024,
                      threads: int | None = None, progress: bool = True, route_length_m: float = 1000.0,
                      turns: int = 3, edges: EdgeRefinementConfig | None = DEFAULT_EDGE_REFINEMENT,
-                     on_warning=None) -> dict:
+                     on_warning=None, corners: bool = False) -> dict:
     """Fly one patrol and write its folder; returns the report. ``on_warning`` is given
-    each warning (a sentence) before the flight; the report keeps them under ``warnings``."""
+    each warning (a sentence) before the flight; the report keeps them under ``warnings``.
+    ``corners``: a map instruction on every sharp corner of the route as well (the report
+    lists them under ``corner_instructions``)."""
     seed = (world.seed or 0) if seed is None else seed
     controller_config = controller_config or ControllerConfig()
     env_config = env_config or EnvConfig()
     policy = load_policy(policy_spec, world, threads, edges)
     route = load_route(route_spec, world, seed, route_length_m, turns)
     map_instructions, timed = load_instructions(instructions, route)
+    at_corners = list(corner_instructions(route, world.roads)) if corners else []
+    map_instructions = list(map_instructions) + at_corners
     warnings = instruction_placement_warnings(map_instructions, world.roads)
     for warning in warnings if on_warning is not None else ():
         on_warning(warning)
@@ -130,6 +134,7 @@ def patrol_to_folder(world, policy_spec: str, out: Path, route_spec: str = "auto
         if sink is not None:
             sink.close()
         result.report["warnings"] = warnings
+        result.report["corner_instructions"] = [i.to_dict() for i in at_corners]
         used = getattr(policy, "edges", None)
         result.report["model"] = {"spec": policy_spec, "source": getattr(getattr(policy, "predictor", None),
                                                                          "source", policy_spec),
