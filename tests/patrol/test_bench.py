@@ -175,3 +175,47 @@ def test_patrols_are_paired_by_world_and_draw():
     assert paired.both_completed == 1 and paired.pairs == 4 and paired.p_value == 1.0   # w4, w5: not in both
     with pytest.raises(ValueError, match="share no patrol"):
         pair_outcomes({("w1", 0): True}, {("w1", 1): True})
+
+
+def test_the_failure_window_frames_where_the_route_was_left_and_where_the_drone_ended():
+    import numpy as np
+
+    from uavpatrol.patrol.report import failure_window
+
+    line = np.array([[0.0, 0.0], [1000.0, 0.0]])
+    # got 500 m along an eastward route, ended 150 m north of it: both with 60 m around them
+    window = failure_window(line, 500.0, np.array([[400.0, 0.0], [520.0, 150.0]]))
+    assert (window.width_px, window.height_px) == (800, 800)
+    assert window.metres_per_px == pytest.approx(270.0 / 800)
+    assert (window.x0_m, window.y1_m) == pytest.approx((375.0, 210.0))
+    # a patrol that ended on the route still gets the smallest window, 240 m across, centred there
+    small = failure_window(line, 500.0, np.array([[500.0, 0.0]]))
+    assert small.metres_per_px == pytest.approx(0.3)
+    assert (small.x0_m, small.y1_m) == pytest.approx((380.0, 120.0))
+
+
+def test_a_failed_patrol_leaves_a_picture_of_where_it_left_the_route(tmp_path, capsys):
+    """A drone that cannot yaw (0.02 rad/s at most) flies off the first bend; the bench keeps a
+    map picture of the place beside the report, and the CLI points at it."""
+    import json
+
+    import cv2
+
+    from uavpatrol.cli.main import main
+
+    stiff = tmp_path / "stiff.json"
+    stiff.write_text(json.dumps({"max_yaw_rate_rps": 0.02}))
+    out = tmp_path / "bench"
+    assert main(["patrol-bench", "--tuning", "--first-seed", "901", "--worlds", "1", "--models", "oracle",
+                 "--controller", str(stiff), "--out", str(out)]) == 0
+    report = json.loads((out / "runs" / "procedural-901" / "oracle.json").read_text())
+    assert not completed_every_instruction(report) and report["end_reason"].startswith("left the route")
+    assert report["failure_picture"] == "oracle-failed.jpg"
+    picture = cv2.imread(str(out / "runs" / "procedural-901" / "oracle-failed.jpg"))
+    assert picture.shape == (800, 800, 3)
+    # the end ring is red: (B, G, R) ~ (0, 0, 230) somewhere in the picture
+    red = (picture[:, :, 2] > 180) & (picture[:, :, 1] < 60) & (picture[:, :, 0] < 60)
+    assert red.sum() > 200
+    printed = capsys.readouterr().out
+    assert f"pictures of the 1 failed patrols: {out}/runs/*/*-failed.jpg" in printed
+    assert json.loads((out / "table.json").read_text())["failure_pictures"] == ["runs/procedural-901/oracle-failed.jpg"]

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -136,6 +137,9 @@ def run_bench(args: argparse.Namespace) -> int:
                          first_noise_draw=args.first_noise_draw, corners=args.corner_instructions)
     print(table)
     print(f"written to {args.out}")
+    failed = json.loads((args.out / "table.json").read_text())["failure_pictures"]
+    if failed:
+        print(f"pictures of the {len(failed)} failed patrols: {args.out}/runs/*/*-failed.jpg")
     return 0
 
 

@@ -22,12 +22,14 @@ import multiprocessing
 import re
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.errors import UserError
-from uavpatrol.fileio import atomic_write_json, atomic_write_text
+from uavpatrol.fileio import atomic_write_bytes, atomic_write_json, atomic_write_text
 from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
+from uavpatrol.patrol.report import draw_failure, failure_window
 from uavpatrol.patrol.route import corner_instructions
 from uavpatrol.patrol.session import ORACLE, fly, load_policy, load_route
 from uavpatrol.sim.env import EnvConfig
@@ -185,14 +187,33 @@ def _fly_world(task: tuple) -> tuple[str, list[tuple[str, dict]]]:
     for name, (spec, edges) in variants.items():
         policy = load_policy(spec, world, threads, edges)
         try:
-            report = fly(world, policy, route, instructions, [], controller, EnvConfig(),
-                         flight_seed(seed, noise_index)).report
+            flown = fly(world, policy, route, instructions, [], controller, EnvConfig(),
+                        flight_seed(seed, noise_index))
+            report = flown.report
+            if not completed_every_instruction(report):
+                report["failure_picture"] = failure_picture(world, route, instructions, flown.rows, report, name)
         except (RuntimeError, ValueError) as exc:
             report = {"error": f"{type(exc).__name__}: {exc}"}
         report["model"] = {"name": name, "spec": spec, "edge_refinement": None if edges is None else edges.to_dict()}
         report["noise_index"] = noise_index
         results.append((name, report))
     return world.name, results
+
+
+def failure_picture(world, route, instructions, rows: list[dict], report: dict, name: str) -> bytes:
+    """JPEG of the map around where a patrol left its route (:func:`uavpatrol.patrol.report.draw_failure`)."""
+    line = route.polyline(world.roads)
+    track = np.array([(r["x_m"], r["y_m"]) for r in rows], float)
+    window = failure_window(line, report["route_progress_m"], track)
+    view = world.render_view(window.image_from_ground, window.width_px, window.height_px)
+    caption = (f"{world.name} {name}: {report['end_reason']} after {report['route_progress_m']:.0f} of "
+               f"{report['route_length_m']:.0f} m, instructions {report['instructions_followed']}/"
+               f"{report['instructions_total']}")
+    ok, encoded = cv2.imencode(".jpg", draw_failure(view, window, line, route, track, instructions, caption),
+                               [cv2.IMWRITE_JPEG_QUALITY, 85])
+    if not ok:
+        raise RuntimeError(f"could not encode the failure picture of {world.name} {name}")
+    return encoded.tobytes()
 
 
 def _fly_task(task: tuple) -> tuple[tuple, tuple[str, list[tuple[str, dict]]]]:
@@ -239,11 +260,20 @@ def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path
 
         bar = tqdm(total=len(tasks) * len(variants), unit="patrol", desc="patrol-bench")
     flown: dict[tuple[int, int], list[tuple[str, dict]]] = {}
+    pictures: list[str] = []
 
     def keep(task, world_and_results):
         world_name, results = world_and_results
         flown[task[:2]] = results
         for name, report in results:
+            picture = report.pop("failure_picture", None)
+            picture_path = out / "runs" / world_name / run_file_name(name, task[1]).replace(".json", "-failed.jpg")
+            if picture is not None:  # where the patrol left the route, beside its report
+                report["failure_picture"] = picture_path.name
+                atomic_write_bytes(picture_path, picture)
+                pictures.append(str(picture_path.relative_to(out)))
+            else:
+                picture_path.unlink(missing_ok=True)  # an earlier run's, into the same folder
             atomic_write_json(out / "runs" / world_name / run_file_name(name, task[1]), report)
         if bar is not None:
             bar.update(len(results))
@@ -272,7 +302,7 @@ def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path
                                            "flight_seeds": [[flight_seed(s, k) for k in draws] for s in seeds],
                                            "models": models, "edge_refinement": edge_refinement,
                                            "controller": controller.to_dict(), "corner_instructions": corners,
-                                           "summary": summary,
+                                           "summary": summary, "failure_pictures": sorted(pictures),
                                            "paper": [{"name": n, "direction_score": d, "translation_score": t}
                                                      for n, d, t in PAPER_ROWS]})
     return table

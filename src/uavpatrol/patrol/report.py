@@ -1,7 +1,8 @@
 """What a patrol leaves behind: report.json, track.csv, route.png (Fig. 5a) and video.mp4 (Fig. 6).
 
-:func:`draw_route` is pure drawing (the map image in, a new image out); the writers are the
-I/O edge. Colours (BGR): planned route blue, flown track red, instruction zones yellow
+:func:`draw_route` and :func:`draw_failure` are pure drawing (the map image in, a new image
+out; :func:`failure_window` says which part of the world a failed patrol's picture shows); the
+writers are the I/O edge. Colours (BGR): planned route blue, flown track red, instruction zones yellow
 with an arrow along the instructed heading, start green, end black-and-white.
 """
 
@@ -39,11 +40,12 @@ def track_csv(rows: list[dict]) -> str:
 
 
 def draw_route(map_bgr: np.ndarray, transform: MapTransform, route_line_m: np.ndarray, route: Route,
-               track_xy_m: np.ndarray) -> np.ndarray:
-    """A copy of the map with the planned route, the instructions and the flown track on it."""
+               track_xy_m: np.ndarray, instructions=None) -> np.ndarray:
+    """A copy of the map with the planned route, the instructions (``instructions``, default
+    the route's own) and the flown track on it. Lines are ~6 m wide, at most 6 px."""
     out = map_bgr.copy()
     scale = 1.0 / transform.metres_per_px
-    thick = max(2, int(round(6 * scale)))
+    thick = max(2, min(6, int(round(6 * scale))))
 
     def px(points):
         u, v = transform.px_from_xy(np.asarray(points)[:, 0], np.asarray(points)[:, 1])
@@ -52,7 +54,9 @@ def draw_route(map_bgr: np.ndarray, transform: MapTransform, route_line_m: np.nd
     overlay = out.copy()
     cv2.polylines(overlay, [px(route_line_m)], False, ROUTE_BLUE, thick * 2, cv2.LINE_AA)
     cv2.addWeighted(overlay, 0.55, out, 0.45, 0.0, dst=out)
-    for ins in route.instructions:
+    for ins in route.instructions if instructions is None else instructions:
+        if ins.point_m is None:
+            continue  # a button or phrase: no place on the map
         (cu, cv_), = px([ins.point_m])
         radius = int(round((ins.radius_m or 60.0) * scale))
         cv2.circle(out, (int(cu), int(cv_)), radius, ZONE_YELLOW, max(1, thick // 2), cv2.LINE_AA)
@@ -74,6 +78,41 @@ def draw_route(map_bgr: np.ndarray, transform: MapTransform, route_line_m: np.nd
         cv2.rectangle(out, (10, y - 12), (26, y + 2), colour, -1)
         cv2.putText(out, text, (32, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 3, cv2.LINE_AA)
         cv2.putText(out, text, (32, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
+    return out
+
+
+FAILURE_MARGIN_M = 60.0
+FAILURE_MIN_SPAN_M = 240.0
+FAILURE_MAX_PX = 800
+
+
+def failure_window(route_line_m: np.ndarray, progress_m: float, track_xy_m: np.ndarray,
+                   max_px: int = FAILURE_MAX_PX) -> MapTransform:
+    """The square map window [m] around where a patrol left its route: the route's point at
+    ``progress_m`` (the farthest it got) and the drone's last position, with
+    :data:`FAILURE_MARGIN_M` around both, at least :data:`FAILURE_MIN_SPAN_M` across, drawn
+    at most ``max_px`` pixels wide (0.3 m/px for the smallest window)."""
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route_line_m, axis=0), axis=1))])
+    reached = np.array([np.interp(progress_m, arc, route_line_m[:, 0]), np.interp(progress_m, arc, route_line_m[:, 1])])
+    ends = np.vstack([reached, np.asarray(track_xy_m, float)[-1]])
+    low, high = ends.min(axis=0) - FAILURE_MARGIN_M, ends.max(axis=0) + FAILURE_MARGIN_M
+    span = max(FAILURE_MIN_SPAN_M, float(np.max(high - low)))
+    centre = (low + high) / 2.0
+    metres_per_px = span / max_px
+    return MapTransform(metres_per_px, float(centre[0] - span / 2), float(centre[1] + span / 2), max_px, max_px)
+
+
+def draw_failure(view_bgr: np.ndarray, transform: MapTransform, route_line_m: np.ndarray, route: Route,
+                 track_xy_m: np.ndarray, instructions, caption: str) -> np.ndarray:
+    """:func:`draw_route` on a :func:`failure_window` view, the drone's end marked (a red
+    ring) and ``caption`` (e.g. the world, the policy and why the patrol ended) along the foot."""
+    out = draw_route(view_bgr, transform, route_line_m, route, track_xy_m, instructions)
+    u, v = transform.px_from_xy(*np.asarray(track_xy_m, float)[-1])
+    cv2.circle(out, (int(round(float(u))), int(round(float(v)))), 14, TRACK_RED, 3, cv2.LINE_AA)
+    band = out[-34:]
+    band[:] = (band * 0.35).astype(np.uint8)  # a dark band under the caption
+    cv2.putText(out, caption, (10, out.shape[0] - 12), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 1,
+                cv2.LINE_AA)
     return out
 
 

@@ -143,6 +143,6 @@ def patrol_to_folder(world, policy_spec: str, out: Path, route_spec: str = "auto
         if map_px > 0:
             image, transform = render_map(world, max_size_px=map_px)
             track = [(r["x_m"], r["y_m"]) for r in result.rows]
-            picture = draw_route(image, transform, route.polyline(world.roads), route, track)
+            picture = draw_route(image, transform, route.polyline(world.roads), route, track, map_instructions)
         write_outputs(folder, result.report, result.rows, picture, route)
     return result.report
