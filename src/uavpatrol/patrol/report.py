@@ -73,10 +73,11 @@ def draw_route(map_bgr: np.ndarray, transform: MapTransform, route_line_m: np.nd
     cv2.circle(out, (int(eu), int(ev)), thick, (255, 255, 255), -1, cv2.LINE_AA)
     legend = [("planned route", ROUTE_BLUE), ("flown", TRACK_RED), ("instruction zone", ZONE_YELLOW),
               ("start", START_GREEN)]
+    box = out[4:12 + 22 * len(legend), 4:170]
+    box[:] = (box * 0.35).astype(np.uint8)  # a dark box under the legend
     for k, (text, colour) in enumerate(legend):
         y = 24 + 22 * k
         cv2.rectangle(out, (10, y - 12), (26, y + 2), colour, -1)
-        cv2.putText(out, text, (32, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 3, cv2.LINE_AA)
         cv2.putText(out, text, (32, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1, cv2.LINE_AA)
     return out
 
