@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduces the models shipped in src/uavpatrol/assets (see docs/model-card.md):
 # simulator footage -> auto-labels (never simulator truth) -> UAVPatrolNet and the baselines.
-# About 5 hours on a 2-core CPU (data ~1 h, UPN+DroNet ~2.5 h, UPN stage 3 ~13 min, TrailNet ~40 min). Every
+# About 5.5 hours on a 2-core CPU (data ~1.5 h, UPN+DroNet ~2.5 h, UPN stages 3 and 4 ~13 + 15 min, TrailNet ~40 min). Every
 # step resumes when run again. TrailNet is still the earlier run on the first 18 recordings.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -49,18 +49,28 @@ $U train --data "${DATA[@]}" runs/data/train-b/*/labeled runs/data/train-s/*/lab
     --val-fraction 0.15 --frame-step 2 --epochs 3 --lr 2.5e-4 --lr-schedule cosine --balance 0.5 \
     --max-rotation 12 --threads 2 --seed 2 --no-progress
 
+# UAVPatrolNet stage 4 (shipped since session 18): 48 more walks round sharp bends (seeds 600-647;
+# world 642's walk gets no labels), then 3 epochs (cosine from 1.5e-4) from stage 3's weights on
+# all the recordings; the lowest validation loss (epoch 2) is exported.
+$U dataset build --worlds 600-647 --frames 600 --bends --seed 600 --altitudes 50,60,70,60 --pitches 0,0,0,15 \
+    --out runs/data/bends18
+$U train --data "${DATA[@]}" runs/data/train-b/*/labeled runs/data/train-s/*/labeled runs/data/bends18/*/labeled \
+    --model uavpatrolnet --init runs/models5/upn-bends-straight/best.pt --out runs/models18/upn-bends48 \
+    --batch-size 32 --val-fraction 0.15 --frame-step 2 --epochs 3 --lr 1.5e-4 --lr-schedule cosine --balance 0.5 \
+    --max-rotation 12 --threads 2 --seed 18 --no-progress
+
 # TrailNet diverged at lr 1e-3 after epoch 2; its best (epoch 2) is fine-tuned at 3e-4.
 $U train --data runs/data/train/*/labeled --model trailnet --out runs/models/trailnet \
     --epochs 2 --lr 1e-3 --frame-step 3 --threads 1 --seed 0 "${COMMON[@]}"
 $U train --data runs/data/train/*/labeled --model trailnet --init runs/models/trailnet --out runs/models/trailnet-ft \
     --epochs 5 --lr 3e-4 --frame-step 3 --threads 1 --seed 1 "${COMMON[@]}"
 
-$U export --model runs/models5/upn-bends-straight --out src/uavpatrol/assets/uavpatrolnet.onnx
+$U export --model runs/models18/upn-bends48 --out src/uavpatrol/assets/uavpatrolnet.onnx
 $U export --model runs/models2/dronet-rot --out src/uavpatrol/assets/dronet.onnx
 $U export --model runs/models/trailnet-ft --out src/uavpatrol/assets/trailnet.onnx
 # the weights for `train --init`, without the optimizer's state (a third of the size)
 .venv/bin/python -c "from uavpatrol.training.checkpoint import read_checkpoint, save_checkpoint; \
-c = read_checkpoint('runs/models5/upn-bends-straight/best.pt'); c.pop('optimizer_state', None); \
+c = read_checkpoint('runs/models18/upn-bends48/best.pt'); c.pop('optimizer_state', None); \
 save_checkpoint('src/uavpatrol/assets/uavpatrolnet.pt', c)"
-$U evaluate --data runs/data/test/*/labeled --models runs/models5/upn-bends-straight runs/models2/dronet-rot \
+$U evaluate --data runs/data/test/*/labeled --models runs/models18/upn-bends48 runs/models2/dronet-rot \
     runs/models/trailnet-ft --out runs/eval --overlays 4
