@@ -189,11 +189,12 @@ def _fly_world(task: tuple) -> tuple[str, list[tuple[str, dict]]]:
         try:
             flown = fly(world, policy, route, instructions, [], controller, EnvConfig(),
                         flight_seed(seed, noise_index))
-            report = flown.report
-            if not completed_every_instruction(report):
-                report["failure_picture"] = failure_picture(world, route, instructions, flown.rows, report, name)
         except (RuntimeError, ValueError) as exc:
             report = {"error": f"{type(exc).__name__}: {exc}"}
+        else:
+            report = flown.report
+            if not completed_every_instruction(report):  # drawn outside the flight's error handling
+                report["failure_picture"] = failure_picture(world, route, instructions, flown.rows, report, name)
         report["model"] = {"name": name, "spec": spec, "edge_refinement": None if edges is None else edges.to_dict()}
         report["noise_index"] = noise_index
         results.append((name, report))
