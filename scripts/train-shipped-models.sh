@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduces the models shipped in src/uavpatrol/assets (see docs/model-card.md):
 # simulator footage -> auto-labels (never simulator truth) -> UAVPatrolNet and the baselines.
-# About 5.5 hours on a 2-core CPU (data ~1.5 h, UPN+DroNet ~2.5 h, UPN stages 3 and 4 ~13 + 15 min, TrailNet ~40 min). Every
+# About 6.5 hours on a 2-core CPU (data ~2 h, UPN+DroNet ~2.5 h, UPN stages 3-5 ~13 + 15 + 25 min, TrailNet ~40 min). Every
 # step resumes when run again. TrailNet is still the earlier run on the first 18 recordings.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -59,18 +59,32 @@ $U train --data "${DATA[@]}" runs/data/train-b/*/labeled runs/data/train-s/*/lab
     --batch-size 32 --val-fraction 0.15 --frame-step 2 --epochs 3 --lr 1.5e-4 --lr-schedule cosine --balance 0.5 \
     --max-rotation 12 --threads 2 --seed 18 --no-progress
 
+# UAVPatrolNet stage 5 (shipped since session 20): 48 more walks round sharp bends (seeds 650-697;
+# world 680's walk gets no labels) and 24 more junction walks that go straight on (seeds 700-723),
+# then 3 epochs (cosine from 1e-4) from stage 4's weights on all the recordings; the lowest
+# validation loss (epoch 2) is exported.
+$U dataset build --worlds 650-697 --frames 600 --bends --seed 650 --altitudes 50,60,70,60 --pitches 0,0,0,15 \
+    --out runs/data/bends19
+$U dataset build --worlds 700-723 --frames 600 --junctions --straight-on --seed 700 --altitudes 50,60,70,60 \
+    --pitches 0,0,0,15 --out runs/data/straight19
+$U train --data "${DATA[@]}" runs/data/train-b/*/labeled runs/data/train-s/*/labeled runs/data/bends18/*/labeled \
+    runs/data/bends19/*/labeled runs/data/straight19/*/labeled --model uavpatrolnet \
+    --init runs/models18/upn-bends48/best.pt --out runs/models20/upn-s5 --batch-size 32 --val-fraction 0.15 \
+    --frame-step 2 --epochs 3 --lr 1e-4 --lr-schedule cosine --balance 0.5 --max-rotation 12 --threads 2 --seed 20 \
+    --no-progress
+
 # TrailNet diverged at lr 1e-3 after epoch 2; its best (epoch 2) is fine-tuned at 3e-4.
 $U train --data runs/data/train/*/labeled --model trailnet --out runs/models/trailnet \
     --epochs 2 --lr 1e-3 --frame-step 3 --threads 1 --seed 0 "${COMMON[@]}"
 $U train --data runs/data/train/*/labeled --model trailnet --init runs/models/trailnet --out runs/models/trailnet-ft \
     --epochs 5 --lr 3e-4 --frame-step 3 --threads 1 --seed 1 "${COMMON[@]}"
 
-$U export --model runs/models18/upn-bends48 --out src/uavpatrol/assets/uavpatrolnet.onnx
+$U export --model runs/models20/upn-s5 --out src/uavpatrol/assets/uavpatrolnet.onnx
 $U export --model runs/models2/dronet-rot --out src/uavpatrol/assets/dronet.onnx
 $U export --model runs/models/trailnet-ft --out src/uavpatrol/assets/trailnet.onnx
 # the weights for `train --init`, without the optimizer's state (a third of the size)
 .venv/bin/python -c "from uavpatrol.training.checkpoint import read_checkpoint, save_checkpoint; \
-c = read_checkpoint('runs/models18/upn-bends48/best.pt'); c.pop('optimizer_state', None); \
+c = read_checkpoint('runs/models20/upn-s5/best.pt'); c.pop('optimizer_state', None); \
 save_checkpoint('src/uavpatrol/assets/uavpatrolnet.pt', c)"
-$U evaluate --data runs/data/test/*/labeled --models runs/models18/upn-bends48 runs/models2/dronet-rot \
+$U evaluate --data runs/data/test/*/labeled --models runs/models20/upn-s5 runs/models2/dronet-rot \
     runs/models/trailnet-ft --out runs/eval --overlays 4
