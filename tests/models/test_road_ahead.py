@@ -42,6 +42,24 @@ def test_paved_fraction_counts_grey_pixels_in_the_corridor_ahead():
     assert paved_fraction_ahead(dark, CONFIG) == 0.0
 
 
+def test_pavement_beyond_a_gap_does_not_count():
+    # a road's paved end cap at row 60, a grass strip (rows 50-59), a grey roof beyond (rows 0-49)
+    cap = frame_with(slice(0, 225), slice(180, 220))
+    cap[50:60] = GREEN
+    assert paved_fraction_ahead(cap, CONFIG) == pytest.approx(52 / 112)   # rows 60-111 only
+    # two green rows (shorter than the gap's 4 rows) do not end the road
+    narrow = frame_with(slice(0, 225), slice(180, 220))
+    narrow[58:60] = GREEN
+    assert paved_fraction_ahead(narrow, CONFIG) == pytest.approx(110 / 112)
+    # a row under a fifth paved is a gap row; one at a fifth or more is not
+    sparse = frame_with(slice(0, 225), slice(180, 220))
+    sparse[50:60, :187] = GREEN
+    sparse[50:60, 193:] = GREEN                # 6 of the 32 corridor columns paved: 0.19
+    assert paved_fraction_ahead(sparse, CONFIG) == pytest.approx(52 / 112)
+    sparse[50:60, 186:187] = GREY              # 7 of 32: 0.22
+    assert paved_fraction_ahead(sparse, CONFIG) == pytest.approx((102 + 10 * 7 / 32) / 112)
+
+
 def test_a_lost_road_ahead_comes_back_only_where_the_frame_shows_pavement():
     road_on = frame_with(slice(0, 225), slice(180, 220))
     lost = Prediction(LEFT_ONLY, 0.1)
@@ -74,6 +92,7 @@ def test_the_refinement_runs_the_check_unless_it_is_off():
 @pytest.mark.parametrize("seed,x_m,y_m,yaw_deg,road_goes_on", [
     (979, 259.27, -115.86, 102.76, True),    # entering junction 43 of its patrol route, which goes straight across
     (927, -294.57, 395.6, -95.71, False),    # at the sharp left corner 76 m along its patrol route
+    (814, 597.13, -672.67, -83.87, False),   # nearing a road's paved end cap, a grey roof beyond
 ])
 def test_simulator_frames_at_a_junction_and_at_a_corner(seed, x_m, y_m, yaw_deg, road_goes_on):
     """Poses where the shipped network lost the road ahead (tuning worlds; docs/benchmarks.md, session 11)."""
@@ -91,6 +110,10 @@ def test_simulator_frames_at_a_junction_and_at_a_corner(seed, x_m, y_m, yaw_deg,
 def test_bad_config_and_bad_frames_are_refused():
     with pytest.raises(ValueError, match="weight"):
         RoadAheadConfig(weight=1.0)
+    with pytest.raises(ValueError, match="gap_length_fraction"):
+        RoadAheadConfig(gap_length_fraction=0.0)
+    with pytest.raises(ValueError, match="gap_max_paved"):
+        RoadAheadConfig(gap_max_paved=1.5)
     with pytest.raises(ValueError, match="min_fraction"):
         RoadAheadConfig(min_fraction=0.0)
     with pytest.raises(ValueError, match="uint8 BGR image"):

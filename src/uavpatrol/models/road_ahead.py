@@ -15,7 +15,12 @@ asphalt, concrete, paths), a corner the verge, a field or trees.
 How: :func:`paved_fraction_ahead` is the fraction of paved pixels (HSV saturation below
 ``max_saturation``, value above ``min_value``: grey, not a shadow) in a corridor from the
 image's top edge down to its centre, ``corridor_width_fraction`` of the width wide about
-the image's vertical centre line (image-up is the drone's heading). :func:`check_road_ahead`
+the image's vertical centre line (image-up is the drone's heading), counted only as far
+as the pavement reaches from the drone without a gap: from the first strip of
+``gap_length_fraction`` of the corridor's length whose rows are each less than
+``gap_max_paved`` paved on, nothing counts. Why the gap: where a road ends in a paved cap
+at a corner, a grey roof or car park beyond a strip of grass filled the corridor as a road
+going on would (tuning worlds 814, 834, 835; docs/benchmarks.md, session 22). :func:`check_road_ahead`
 adds a component straight ahead (direction 0) with weight ``weight`` to a mixture that has
 no candidate near straight (relative density above ``candidate_threshold`` nowhere within
 ``max_direction``) when at least ``min_fraction`` of the corridor is paved; the other
@@ -52,6 +57,11 @@ class RoadAheadConfig:
     """Fraction of the corridor that must be paved for the road to go on. On tuning
     frames at a junction whose straight branch the network lost: 0.8-0.99; at sharp
     corners: 0.0-0.16 (worlds 979, 903, 927)."""
+    gap_length_fraction: float = 0.035
+    """A strip this long (fraction of the corridor's length; 0.035 = 4 of 112 rows, ~0.6 m
+    at 60 m) ..."""
+    gap_max_paved: float = 0.2
+    """... whose rows are each paved less than this ends the pavement ahead."""
     max_direction: float = 0.12
     """The network sees a road straight ahead if a candidate lies within this (normalised,
     0.12 = 10.8 deg) of straight ..."""
@@ -68,6 +78,9 @@ class RoadAheadConfig:
             (0 <= self.max_saturation <= 255, f"max_saturation must lie in [0, 255], got {self.max_saturation}"),
             (0 <= self.min_value <= 255, f"min_value must lie in [0, 255], got {self.min_value}"),
             (0.0 < self.min_fraction <= 1.0, f"min_fraction must lie in (0, 1], got {self.min_fraction}"),
+            (0.0 < self.gap_length_fraction <= 1.0,
+             f"gap_length_fraction must lie in (0, 1], got {self.gap_length_fraction}"),
+            (0.0 <= self.gap_max_paved <= 1.0, f"gap_max_paved must lie in [0, 1], got {self.gap_max_paved}"),
             (0.0 <= self.max_direction <= 1.0, f"max_direction must lie in [0, 1], got {self.max_direction}"),
             (0.0 < self.candidate_threshold < 1.0,
              f"candidate_threshold must lie in (0, 1), got {self.candidate_threshold}"),
@@ -82,8 +95,9 @@ class RoadAheadConfig:
 
 
 def paved_fraction_ahead(frame_bgr: np.ndarray, config: RoadAheadConfig) -> float:
-    """Fraction in [0, 1] of paved pixels in the corridor from the top edge of a BGR uint8
-    frame to its centre row; ValueError for anything but an (H, W, 3) uint8 image."""
+    """Fraction in [0, 1] of the corridor from the top edge of a BGR uint8 frame to its
+    centre row that is paved without a gap from the centre row on (module docstring);
+    ValueError for anything but an (H, W, 3) uint8 image."""
     frame = np.asarray(frame_bgr)
     if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8 or frame.shape[0] < 2 or frame.shape[1] < 2:
         raise ValueError(f"expected an (H, W, 3) uint8 BGR image, got {frame.dtype} of shape {frame.shape}")
@@ -93,7 +107,20 @@ def paved_fraction_ahead(frame_bgr: np.ndarray, config: RoadAheadConfig) -> floa
     corridor = frame[: max(1, height // 2), max(0, centre - half):centre + half]
     hsv = cv2.cvtColor(np.ascontiguousarray(corridor), cv2.COLOR_BGR2HSV)
     paved = (hsv[..., 1] < config.max_saturation) & (hsv[..., 2] > config.min_value)
-    return float(paved.mean())
+    rows = paved.mean(axis=1)[::-1]   # from the centre row up to the top edge
+    return float(rows[:_gap_start(rows, config)].sum() / len(rows))
+
+
+def _gap_start(rows: np.ndarray, config: RoadAheadConfig) -> int:
+    """Index of the first row of the first gap in ``rows`` (paved fraction per row, from the
+    drone outwards); ``len(rows)`` when there is none."""
+    length = max(1, round(config.gap_length_fraction * len(rows)))
+    low = (rows < config.gap_max_paved).astype(int)
+    if len(low) < length:
+        return len(rows)
+    runs = np.convolve(low, np.ones(length, int), mode="valid")   # runs[i]: low rows in i .. i + length - 1
+    full = np.flatnonzero(runs == length)
+    return int(full[0]) if len(full) else len(rows)
 
 
 def sees_road_straight_ahead(mixture: Mixture, config: RoadAheadConfig, points: int = 25) -> bool:
