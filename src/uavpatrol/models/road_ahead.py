@@ -48,7 +48,7 @@ class RoadAheadConfig:
     """Constants of the check; ValueError from ``__post_init__`` for a value out of range."""
 
     corridor_width_fraction: float = 0.08
-    """Width of the corridor ahead, as a fraction of the image width (0.08 = ~5 m at 60 m)."""
+    """Width of the corridor ahead, as a fraction of the image width (0.08 = ~6.7 m at 60 m, where the 70 deg view is 84 m wide)."""
     max_saturation: int = 45
     """A pixel is paved if its HSV saturation (OpenCV, 0-255) is below this ..."""
     min_value: int = 50
@@ -58,7 +58,7 @@ class RoadAheadConfig:
     frames at a junction whose straight branch the network lost: 0.8-0.99; at sharp
     corners: 0.0-0.16 (worlds 979, 903, 927)."""
     gap_length_fraction: float = 0.035
-    """A strip this long (fraction of the corridor's length; 0.035 = 4 of 112 rows, ~0.6 m
+    """A strip this long (fraction of the corridor's length; 0.035 = 4 of 112 rows, ~0.8 m
     at 60 m) ..."""
     gap_max_paved: float = 0.2
     """... whose rows are each paved less than this ends the pavement ahead."""
