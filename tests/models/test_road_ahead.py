@@ -95,7 +95,8 @@ def test_the_refinement_runs_the_check_unless_it_is_off():
     (814, 597.13, -672.67, -83.87, False),   # nearing a road's paved end cap, a grey roof beyond
 ])
 def test_simulator_frames_at_a_junction_and_at_a_corner(seed, x_m, y_m, yaw_deg, road_goes_on):
-    """Poses where the shipped network lost the road ahead (tuning worlds; docs/benchmarks.md, session 11)."""
+    """Poses where the shipped network lost the road ahead (tuning worlds; docs/benchmarks.md, sessions 11
+    and 22)."""
     from uavpatrol.sim.render import render_frame
     from uavpatrol.sim.world import load_world
 

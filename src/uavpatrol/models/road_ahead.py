@@ -20,8 +20,8 @@ as the pavement reaches from the drone without a gap: from the first strip of
 ``gap_length_fraction`` of the corridor's length whose rows are each less than
 ``gap_max_paved`` paved on, nothing counts. Why the gap: where a road ends in a paved cap
 at a corner, a grey roof or car park beyond a strip of grass filled the corridor as a road
-going on would (tuning worlds 814, 834, 835; docs/benchmarks.md, session 22). :func:`check_road_ahead`
-adds a component straight ahead (direction 0) with weight ``weight`` to a mixture that has
+going on would (tuning worlds 814, 834, 835; docs/benchmarks.md, session 22).
+:func:`check_road_ahead` adds a component straight ahead (direction 0) with weight ``weight`` to a mixture that has
 no candidate near straight (relative density above ``candidate_threshold`` nowhere within
 ``max_direction``) when at least ``min_fraction`` of the corridor is paved; the other
 components keep their means and share the remaining ``1 - weight``. A mixture that sees a
@@ -48,7 +48,8 @@ class RoadAheadConfig:
     """Constants of the check; ValueError from ``__post_init__`` for a value out of range."""
 
     corridor_width_fraction: float = 0.08
-    """Width of the corridor ahead, as a fraction of the image width (0.08 = ~6.7 m at 60 m, where the 70 deg view is 84 m wide)."""
+    """Width of the corridor ahead, as a fraction of the image width (0.08 = ~6.7 m at 60 m,
+    where the 70 deg view is 84 m wide)."""
     max_saturation: int = 45
     """A pixel is paved if its HSV saturation (OpenCV, 0-255) is below this ..."""
     min_value: int = 50
