@@ -116,9 +116,7 @@ def _gap_start(rows: np.ndarray, config: RoadAheadConfig) -> int:
     """Index of the first row of the first gap in ``rows`` (paved fraction per row, from the
     drone outwards); ``len(rows)`` when there is none."""
     length = max(1, round(config.gap_length_fraction * len(rows)))
-    low = (rows < config.gap_max_paved).astype(int)
-    if len(low) < length:
-        return len(rows)
+    low = (rows < config.gap_max_paved).astype(int)   # length <= len(rows): gap_length_fraction <= 1
     runs = np.convolve(low, np.ones(length, int), mode="valid")   # runs[i]: low rows in i .. i + length - 1
     full = np.flatnonzero(runs == length)
     return int(full[0]) if len(full) else len(rows)
