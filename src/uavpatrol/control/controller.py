@@ -23,7 +23,8 @@ Per control period (10 Hz) while patrolling:
    limits (:mod:`uavpatrol.control.safety`).
 
 No candidate at all means the network sees no road: forward speed and yaw rate go to
-zero (lateral centring stays). A missing or stale (> 300 ms) prediction gives a hold.
+zero (lateral centring stays). A missing or stale (> 300 ms) prediction gives a hold, and so
+does one holding a non-finite weight, mean, sigma or translation.
 Signs: direction + = left -> yaw rate + = left; translation + = road to the right ->
 right_mps + (no sign flips, :mod:`uavpatrol.geometry.conventions`).
 """
@@ -199,7 +200,7 @@ class PatrolController:
         ``prediction`` has ``mixture`` (:class:`Mixture`) and ``translation`` (float in
         [-1, 1], or None); ``prediction_time_s`` is when its frame was taken, on ``telemetry.time_s``'s clock.
         """
-        self._safety_events(telemetry)
+        self.check_limits(telemetry)
         state = self.machine.state
         if state is PatrolState.PATROLLING:
             out = self._patrol(telemetry, prediction, prediction_time_s)
@@ -213,7 +214,9 @@ class PatrolController:
                            out.desired_direction, out.instruction_id, notes)
 
     # --- per state ----------------------------------------------------------------------
-    def _safety_events(self, telemetry: Telemetry) -> None:
+    def check_limits(self, telemetry: Telemetry) -> None:
+        """Start the return home on low battery or a geofence / distance breach (once per
+        breach); :meth:`step` calls it, and a runtime holding the drone calls it itself."""
         low = safety.battery_low(telemetry, self.config)
         if low and not self._battery_was_low and self.machine.flying:
             self.handle(PatrolEvent.LOW_BATTERY, f"battery {telemetry.battery_fraction:.0%}")
@@ -229,6 +232,9 @@ class PatrolController:
             self.previous = HOLD
             age = "none" if prediction_time_s is None else f"{(telemetry.time_s - prediction_time_s) * 1e3:.0f} ms old"
             return ControlStep(HOLD, PatrolState.PATROLLING, f"hold: stale prediction ({age})")
+        if not safety.is_finite_prediction(prediction):
+            self.previous = HOLD
+            return ControlStep(HOLD, PatrolState.PATROLLING, "hold: non-finite prediction")
         mixture: Mixture = prediction.mixture
         cands = tuple(candidates(mixture, cfg.candidate_threshold, cfg.grid_points))
         guidance = self.instructions.update(telemetry, [c.direction for c in cands])

@@ -4,7 +4,8 @@ Every command the controller sends passes :func:`clip_command` last, so the conf
 speed and yaw-rate limits are never exceeded, whatever came before. Flight commands are
 rate-limited by :func:`limit_acceleration`; a hold (:data:`~uavpatrol.control.command.HOLD`)
 is not: it hands braking to the autopilot at once, because a ramp would keep the drone
-flying blind for seconds after its input went stale.
+flying blind for seconds after its input went stale. A target holding a non-finite number
+(a model that outputs NaN) is a hold too: no NaN or infinity ever becomes a command.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import math
 
 import numpy as np
 
-from uavpatrol.control.command import Command, Telemetry
+from uavpatrol.control.command import HOLD, Command, Telemetry
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.geometry.conventions import wrap_angle_rad
 
@@ -36,8 +37,28 @@ def clip_command(command: Command, config: ControllerConfig) -> Command:
     )
 
 
+def is_finite_command(command: Command) -> bool:
+    """Whether every axis of ``command`` is a finite number."""
+    return all(math.isfinite(float(v)) for v in command.as_tuple())
+
+
+def is_finite_prediction(prediction) -> bool:
+    """Whether a prediction's mixture (weights, means, sigma) and translation (None allowed)
+    are all finite numbers."""
+    mixture = prediction.mixture
+    values = [*np.ravel(mixture.weights), *np.ravel(mixture.means), mixture.sigma]
+    if prediction.translation is not None:
+        values.append(prediction.translation)
+    return bool(np.all(np.isfinite(np.asarray(values, float))))
+
+
 def limit_acceleration(previous: Command, target: Command, config: ControllerConfig) -> Command:
-    """``target`` moved towards from ``previous`` by at most one period of each acceleration bound."""
+    """``target`` moved towards from ``previous`` by at most one period of each acceleration bound.
+
+    A ``target`` with a non-finite axis gives :data:`~uavpatrol.control.command.HOLD` at once
+    (``min(step, nan)`` is ``step``: unguarded, a NaN would ramp at the full acceleration)."""
+    if not is_finite_command(target):
+        return HOLD
     dt = config.dt_s
 
     def step(old, new, max_rate):
