@@ -13,7 +13,7 @@ from uavpatrol.control.oracle import OraclePolicy
 from uavpatrol.runtime.bus import MessageBus
 from uavpatrol.runtime.flight import flight_header
 from uavpatrol.runtime.loop import LoopConfig, RuntimeLoop
-from uavpatrol.runtime.messages import Command, FrameInfo
+from uavpatrol.messages import Command, FrameInfo
 from uavpatrol.runtime.pilot import Pilot
 from uavpatrol.runtime.policy import TelemetryOraclePolicy
 from uavpatrol.runtime.replay import replay_messages

@@ -8,7 +8,7 @@ import time
 from uavpatrol.link.geo import GeoOrigin
 from uavpatrol.link.mavlink import MavlinkLink
 from uavpatrol.link.sim import SimLink
-from uavpatrol.runtime.messages import Operator
+from uavpatrol.messages import Operator
 
 from link_helpers import Flight, check_flight, free_port, sim_server
 from proxies import DelayTcpProxy, LossyUdpProxy

@@ -12,7 +12,7 @@ from uavpatrol.runtime.bus import MessageBus
 from uavpatrol.runtime.flight import FlightPlan, fly, load_instructions
 from uavpatrol.runtime.flightlog import read_flight_log
 from uavpatrol.runtime.loop import LoopConfig
-from uavpatrol.runtime.messages import Command, Operator
+from uavpatrol.messages import Command, Operator
 from uavpatrol.runtime.policy import TelemetryOraclePolicy
 from uavpatrol.runtime.replay import replay_messages
 

@@ -1,7 +1,7 @@
 import threading
 
 from uavpatrol.runtime.bus import MessageBus
-from uavpatrol.runtime.messages import Fault, Operator
+from uavpatrol.messages import Fault, Operator
 
 
 def _fault(i):

@@ -1,7 +1,7 @@
 import base64
 
 from uavpatrol.runtime.flightlog import FlightLogWriter, read_flight_log
-from uavpatrol.runtime.messages import FrameInfo
+from uavpatrol.messages import FrameInfo
 
 PREVIEW = base64.b64encode(b"\xff\xd8 a preview \xff\xd9").decode()
 

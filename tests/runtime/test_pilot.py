@@ -7,7 +7,7 @@ import pytest
 
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.instructions import Instruction
-from uavpatrol.runtime.messages import Operator, PredictionInfo, Telemetry
+from uavpatrol.messages import Operator, PredictionInfo, Telemetry
 from uavpatrol.runtime.pilot import Pilot
 from uavpatrol.runtime.watchdog import WatchdogConfig
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from uavpatrol.control.oracle import OraclePolicy
-from uavpatrol.runtime.messages import Telemetry
+from uavpatrol.messages import Telemetry
 from uavpatrol.runtime.policy import TelemetryOraclePolicy
 from uavpatrol.sim.roads import Road, RoadNetwork
 

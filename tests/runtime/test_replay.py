@@ -7,7 +7,7 @@ from uavpatrol.control.config import ControllerConfig
 from uavpatrol.errors import UserError
 from uavpatrol.runtime.flight import flight_header
 from uavpatrol.runtime.flightlog import FlightLogWriter, read_flight_log
-from uavpatrol.runtime.messages import FrameInfo, Operator, PredictionInfo, Telemetry
+from uavpatrol.messages import FrameInfo, Operator, PredictionInfo, Telemetry
 from uavpatrol.runtime.pilot import Pilot
 from uavpatrol.runtime.replay import replay_log, replay_messages
 from uavpatrol.runtime.watchdog import WatchdogConfig

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 
 from uavpatrol.runtime.bus import MessageBus
-from uavpatrol.runtime.messages import Command, FrameInfo, PredictionInfo, Status, Telemetry
+from uavpatrol.messages import Command, FrameInfo, PredictionInfo, Status, Telemetry
 
 
 def camera_jpeg(index: int) -> str:

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from uavpatrol.runtime.flightlog import LOG_PREVIEW_PERIOD_S, read_flight_log
-from uavpatrol.runtime.messages import Command, FrameInfo, InstructionProgress, Operator, Status
+from uavpatrol.messages import Command, FrameInfo, InstructionProgress, Operator, Status
 
 WORLD = "0"
 TOKEN = "fly-token-0123456789"

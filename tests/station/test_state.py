@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from uavpatrol.runtime.messages import Command, Fault, FrameInfo, PredictionInfo, Status, Telemetry
+from uavpatrol.messages import Command, Fault, FrameInfo, PredictionInfo, Status, Telemetry
 from uavpatrol.station.frames import FrameComposer
 from uavpatrol.station.protocol import FRAME_HEADER
 from uavpatrol.station.state import FlightState, Track

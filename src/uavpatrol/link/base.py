@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavpatrol.runtime.messages import Telemetry
+from uavpatrol.messages import Telemetry
 
 
 class LinkError(Exception):

@@ -40,7 +40,7 @@ from uavpatrol.link import fields as f
 from uavpatrol.link.framing import FramingError, parse_json_object
 from uavpatrol.link.geo import GeoOrigin, yaw_from_compass_deg
 from uavpatrol.geometry.conventions import world_to_body_velocity
-from uavpatrol.runtime.messages import MessageError, Telemetry
+from uavpatrol.messages import MessageError, Telemetry
 
 APP_COMMAND_PORT = 6665
 STATION_TELEMETRY_PORT = 6666

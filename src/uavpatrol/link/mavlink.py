@@ -25,7 +25,7 @@ from uavpatrol.link import mavproto as mp
 from uavpatrol.link.base import DroneLink, LinkError
 from uavpatrol.link.geo import GeoOrigin
 from uavpatrol.link.video import VideoSource
-from uavpatrol.runtime.messages import MessageError, Telemetry
+from uavpatrol.messages import MessageError, Telemetry
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set before the import)

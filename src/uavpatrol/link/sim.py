@@ -22,7 +22,7 @@ from uavpatrol.link.geo import GeoOrigin
 from uavpatrol.link.simproto import (
     FramePacket, Hello, VelocityCommand, decode_server_packet, encode_action, encode_command,
 )
-from uavpatrol.runtime.messages import Telemetry
+from uavpatrol.messages import Telemetry
 
 DEFAULT_PORT = 5760
 RECONNECT_DELAY_S = 0.5

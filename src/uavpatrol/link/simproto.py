@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 from uavpatrol.link import fields as f
 from uavpatrol.link.framing import FramingError, encode_packet, parse_packet_header
-from uavpatrol.runtime.messages import MessageError, Telemetry
+from uavpatrol.messages import MessageError, Telemetry
 
 PROTOCOL_VERSION = 1
 COMMAND_TIMEOUT_S = 0.5

@@ -1,13 +1,13 @@
 """In-process publish / subscribe between the runtime loop and its readers (the station).
 
-The loop publishes (:meth:`MessageBus.publish`) every message of :mod:`uavpatrol.runtime.messages`;
+The loop publishes (:meth:`MessageBus.publish`) every message of :mod:`uavpatrol.messages`;
 a reader either registers a callback (called in the publisher's thread: it must be quick,
 e.g. ``asyncio_loop.call_soon_threadsafe``) or takes a bounded :class:`Subscription` queue
 that drops its oldest message when the reader falls behind, so a slow reader never slows
 the 10 Hz loop.
 
 The other way, the station calls :meth:`MessageBus.submit_operator` with an
-:class:`~uavpatrol.runtime.messages.Operator` message. A ``stop`` also runs the stop
+:class:`~uavpatrol.messages.Operator` message. A ``stop`` also runs the stop
 handlers at once in the caller's thread (the loop registers one that holds the drone
 through the link), so the operator stop works even while the loop is stuck.
 """
@@ -18,7 +18,7 @@ import collections
 import threading
 from typing import Callable
 
-from uavpatrol.runtime.messages import Message, Operator
+from uavpatrol.messages import Message, Operator
 
 
 class Subscription:

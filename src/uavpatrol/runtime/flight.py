@@ -30,7 +30,7 @@ from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementC
 from uavpatrol.runtime.bus import MessageBus
 from uavpatrol.runtime.flightlog import FlightLogWriter
 from uavpatrol.runtime.loop import LoopConfig, RuntimeLoop, operator_stop
-from uavpatrol.runtime.messages import Operator
+from uavpatrol.messages import Operator
 from uavpatrol.runtime.pilot import Pilot
 from uavpatrol.runtime.watchdog import WatchdogConfig
 

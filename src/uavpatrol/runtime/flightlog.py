@@ -3,9 +3,9 @@
 Line 1 is the header ``{"log": "uavpatrol-flight", "version": 2, "link", "controller",
 "watchdog", "telemetry_period_s", "home_m", "instructions"}``: what
 :mod:`uavpatrol.runtime.replay` needs to rebuild the same :class:`~uavpatrol.runtime.pilot.Pilot`.
-Every following line is one message of :mod:`uavpatrol.runtime.messages` in the order the
+Every following line is one message of :mod:`uavpatrol.messages` in the order the
 loop published it (per tick: operator, frame, prediction, telemetry, fault, instruction,
-command). The log's version is the messages' (:data:`~uavpatrol.runtime.messages.MESSAGES_VERSION`);
+command). The log's version is the messages' (:data:`~uavpatrol.messages.MESSAGES_VERSION`);
 logs of every older version read, since old messages still decode.
 Camera previews are kept at most once per :data:`LOG_PREVIEW_PERIOD_S` (a flight with a
 station attached has one on every frame, for the page's 10 fps view; the log keeps the 2 per
@@ -21,7 +21,7 @@ from pathlib import Path
 
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import ensure_writable_parent
-from uavpatrol.runtime.messages import MESSAGES_VERSION, FrameInfo, Message, MessageError, decode_message
+from uavpatrol.messages import MESSAGES_VERSION, FrameInfo, Message, MessageError, decode_message
 
 LOG_FORMAT = "uavpatrol-flight"
 LOG_VERSION = MESSAGES_VERSION

@@ -31,7 +31,7 @@ import numpy as np
 
 from uavpatrol.link.base import CameraFrame, DroneLink
 from uavpatrol.runtime.bus import MessageBus
-from uavpatrol.runtime.messages import Fault, FrameInfo, Operator, PredictionInfo, Status
+from uavpatrol.messages import Fault, FrameInfo, Operator, PredictionInfo, Status
 from uavpatrol.runtime.pilot import Pilot
 from uavpatrol.runtime.policy import Policy
 

@@ -8,7 +8,9 @@ values (never the link's or the network's raw numbers).
 Priority of the sources, highest first: operator ``stop`` (always holds; works in every
 state), the watchdog's failsafe (``return`` / ``land`` after a long silence), the
 watchdog's ``hold`` (stale frame, silent link), then the controller (patrolling,
-returning home on low battery / geofence, idle). Every command passes the controller's
+returning home on low battery / geofence, idle). Low battery and the geofence are checked
+on every tick with telemetry, held or not, and a return they start is flown through a
+stale-frame hold (it needs no camera); only a silent link holds it. Every command passes the controller's
 :func:`~uavpatrol.control.safety.clip_command` last.
 
 Besides the command, a tick reports what the controller decided: the direction it chose
@@ -30,7 +32,7 @@ from uavpatrol.control.instructions import Instruction, instruction_from_dict
 from uavpatrol.control.state_machine import PatrolEvent, PatrolState
 from uavpatrol.models.decode import Prediction
 from uavpatrol.models.mixture import Mixture
-from uavpatrol.runtime.messages import Command, InstructionProgress, Operator, PredictionInfo, Telemetry
+from uavpatrol.messages import Command, InstructionProgress, Operator, PredictionInfo, Telemetry
 from uavpatrol.runtime.watchdog import Watchdog, WatchdogConfig
 
 
@@ -121,17 +123,22 @@ class Pilot:
             self.started = True
             self.controller.handle(PatrolEvent.START, "runtime")
 
+        if telemetry is not None and not self.stopped:
+            # low battery and the geofence are checked while held too; the return they start
+            # needs no camera, so only a silent link holds it
+            self.controller.check_limits(_control_telemetry(now_s, telemetry))
+        returning = self.controller.state is PatrolState.RETURNING
         step = None
         held = ("stop" if self.stopped else verdict.action if verdict.action in ("return", "land")
-                else "hold" if verdict.action == "hold" or telemetry is None else None)
+                else "hold" if telemetry is None or (verdict.action == "hold" and (verdict.link_silent or not returning))
+                else None)
         if held is not None:
             command, source = HOLD, held
             # held (or flown home) without the controller: its next command ramps up from
             # rest, not from what it asked for before the hold
             self.controller.held()
         else:
-            control_telemetry = ControlTelemetry(now_s, (telemetry.x_m, telemetry.y_m), telemetry.yaw_rad,
-                                                 telemetry.battery_percent / 100.0)
+            control_telemetry = _control_telemetry(now_s, telemetry)
             prediction_time = None
             model_input = None
             if prediction is not None and prediction.frame_index == frame_index:
@@ -164,6 +171,10 @@ class Pilot:
         return self.controller.instructions.instruction(instruction_id).describe()[:200]
 
 
+def _control_telemetry(now_s: float, telemetry: Telemetry) -> ControlTelemetry:
+    return ControlTelemetry(now_s, (telemetry.x_m, telemetry.y_m), telemetry.yaw_rad, telemetry.battery_percent / 100.0)
+
+
 _STATUS = {"queued": "queued", "activated": "active", "done": "done", "missed": "missed", "replaced": "replaced",
            "cancelled": "cancelled"}
-"""Controller event -> :data:`uavpatrol.runtime.messages.INSTRUCTION_STATUSES`."""
+"""Controller event -> :data:`uavpatrol.messages.INSTRUCTION_STATUSES`."""

@@ -21,7 +21,7 @@ from typing import Protocol
 import numpy as np
 
 from uavpatrol.models.decode import Prediction
-from uavpatrol.runtime.messages import Telemetry
+from uavpatrol.messages import Telemetry
 
 
 class Policy(Protocol):

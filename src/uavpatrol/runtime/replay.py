@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.instructions import instruction_from_dict
 from uavpatrol.runtime.flightlog import read_flight_log
-from uavpatrol.runtime.messages import Command, FrameInfo, Operator, PredictionInfo, Telemetry
+from uavpatrol.messages import Command, FrameInfo, Operator, PredictionInfo, Telemetry
 from uavpatrol.runtime.pilot import Pilot
 from uavpatrol.runtime.watchdog import WatchdogConfig
 

@@ -56,6 +56,8 @@ class Verdict:
     """(fault kind, severity, detail) records raised by this tick."""
     failsafe_now: bool = False
     """True on the one tick that must hand the drone to its return / landing."""
+    link_silent: bool = False
+    """Whether the drone is silent now (a ``hold`` without it is for a stale frame only)."""
 
 
 class Watchdog:
@@ -98,7 +100,7 @@ class Watchdog:
                 failsafe_now = True
                 faults.append((f"failsafe_{cfg.failsafe_action}", "fault",
                                f"drone silent for {now_s - self._silent_since_s + self.silence_limit_s:.1f} s"))
-            return Verdict(cfg.failsafe_action, tuple(faults), failsafe_now)
+            return Verdict(cfg.failsafe_action, tuple(faults), failsafe_now, silent)
         if self._failsafe_done:
-            return Verdict(cfg.failsafe_action, tuple(faults))
-        return Verdict("hold" if stale or silent else "fly", tuple(faults))
+            return Verdict(cfg.failsafe_action, tuple(faults), link_silent=silent)
+        return Verdict("hold" if stale or silent else "fly", tuple(faults), link_silent=silent)

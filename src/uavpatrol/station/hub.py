@@ -25,7 +25,7 @@ import threading
 
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
-from uavpatrol.runtime.messages import Command, FrameInfo, InstructionProgress, PredictionInfo
+from uavpatrol.messages import Command, FrameInfo, InstructionProgress, PredictionInfo
 from uavpatrol.station import auth
 from uavpatrol.station.frames import FrameComposer
 from uavpatrol.station.protocol import (

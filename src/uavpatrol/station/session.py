@@ -3,7 +3,7 @@
 A :class:`Mission` holds what the operator set up (map instructions, before or during a
 patrol) and talks to the flight through the runtime's message bus
 (:class:`uavpatrol.runtime.bus.MessageBus`): buttons, typed or spoken phrases and
-instruction changes become :class:`~uavpatrol.runtime.messages.Operator` messages.
+instruction changes become :class:`~uavpatrol.messages.Operator` messages.
 The flight is either an external runtime (``uavpatrol fly`` hands its bus to the station)
 or a simulated patrol the page starts and stops (a ``patrol_starter``, see
 :mod:`uavpatrol.station.simulated`).
@@ -11,7 +11,7 @@ or a simulated patrol the page starts and stops (a ``patrol_starter``, see
 Map instructions on the page have ids of their own (1, 2, ...); each is sent to the
 runtime as the JSON of :meth:`uavpatrol.control.instructions.Instruction.to_dict` with
 the label ``#ID KIND``, so the runtime's status and its ``instruction`` messages
-(:class:`~uavpatrol.runtime.messages.InstructionProgress`) name the station's instruction:
+(:class:`~uavpatrol.messages.InstructionProgress`) name the station's instruction:
 :meth:`Mission.instruction_progress` turns its marker active, done or missed.
 Moving or deleting one during a flight re-sends the whole set (the runtime's queue is
 cleared first): an instruction already carried out is not sent again.
@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 from uavpatrol.control.instructions import Instruction
 from uavpatrol.control.phrases import PhraseError, parse_phrase
 from uavpatrol.control.state_machine import PatrolEvent
-from uavpatrol.runtime.messages import Operator
+from uavpatrol.messages import Operator
 from uavpatrol.errors import UserError
 from uavpatrol.station.maps import MapView
 

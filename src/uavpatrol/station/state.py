@@ -1,6 +1,6 @@
 """What the station knows about the flight: the latest of each runtime message, the flown
 track, the chart history, rates and warnings. No sockets, no threads: the hub feeds it the
-runtime's messages (:mod:`uavpatrol.runtime.messages`) and broadcasts what it returns.
+runtime's messages (:mod:`uavpatrol.messages`) and broadcasts what it returns.
 
 Derived numbers, all computed here from the message stream:
 
@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from uavpatrol.models.mixture import Mixture, candidates
-from uavpatrol.runtime.messages import Command, Fault, FrameInfo, PredictionInfo, Status, Telemetry
+from uavpatrol.messages import Command, Fault, FrameInfo, PredictionInfo, Status, Telemetry
 
 RATE_WINDOW_S = 2.0
 LINK_LATE_S = 0.3

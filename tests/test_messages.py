@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavpatrol.runtime.messages import (
+from uavpatrol.messages import (
     MESSAGE_TYPES, MESSAGES_VERSION, Command, Fault, FrameInfo, InstructionProgress, MessageError, Operator,
     PredictionInfo, Status, Telemetry, decode_message,
 )
