@@ -139,7 +139,7 @@ def run(args) -> int:
     map_instructions, timed = load_instructions(args.instructions) if args.instructions else ((), ())
     plan = FlightPlan(altitude_m=args.altitude, instructions=tuple(map_instructions), timed=tuple(timed),
                       controller=controller, watchdog=watchdog, loop=loop, log_path=log,
-                      takeoff_timeout_s=args.takeoff_timeout)
+                      takeoff_timeout_s=args.takeoff_timeout, video=args.video)
     link = open_link(args.link, args.video, args.dji_telemetry_port, origin)
     bus = MessageBus()
     station = None

@@ -220,39 +220,50 @@ class FlightPlan:
     connect_timeout_s: float = 15.0
     takeoff_timeout_s: float | None = None
     """Longest take-off [s]; None: :func:`takeoff_timeout_s` of the altitude."""
+    video: str | None = None
+    """The camera stream (``--video``), named when it delivers no frame before take-off."""
 
 
 def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None) -> dict:
-    """Connect, take off, fly until the duration ends, the patrol lands or Ctrl-C (an
-    operator stop: the drone holds), then disconnect. Returns the loop's statistics plus the
-    log path. Every message goes to ``bus`` (give the ground station's, to watch the flight)."""
+    """Check, connect, take off, fly until the duration ends, the patrol lands or Ctrl-C
+    (an operator stop: the drone holds), then disconnect. Returns the loop's statistics plus
+    the log path. Every message goes to ``bus`` (give the ground station's, to watch the flight).
+
+    Before anything arms (:mod:`uavpatrol.runtime.preflight`): the policy answers a test
+    frame with finite numbers, the link connects and reports a position (the home point),
+    the flight log opens and the camera delivers a frame; a failure is a UserError and the
+    drone stays on the ground."""
+    from uavpatrol.runtime import preflight
+
     bus = bus or MessageBus()
+    preflight.check_policy(policy)
     try:
         link.connect(plan.connect_timeout_s)
     except LinkError as exc:
         raise UserError(str(exc)) from exc
     writer = None
     try:
+        first = preflight.wait_telemetry(link, plan.connect_timeout_s)
+        home_m = (first.x_m, first.y_m)
+        controller = link_limits(plan.controller, link)
+        pilot = Pilot(controller, plan.watchdog, link.expected_telemetry_period_s, home_m,
+                      list(plan.instructions))
+        if plan.log_path:
+            try:
+                writer = FlightLogWriter(plan.log_path, flight_header(
+                    link.name, controller, plan.watchdog, link.expected_telemetry_period_s, home_m,
+                    plan.instructions))
+            except OSError as exc:
+                raise UserError(f"cannot write the flight log {plan.log_path} ({exc.strerror}); nothing was armed: "
+                                "give --log a writable file") from exc
+            bus.add_callback(writer.write)
+        preflight.wait_frame(link, plan.connect_timeout_s, plan.video)
         try:
             timeout = plan.takeoff_timeout_s if plan.takeoff_timeout_s is not None else takeoff_timeout_s(
                 plan.altitude_m)
             link.arm_and_takeoff(plan.altitude_m, timeout_s=timeout)
         except LinkError as exc:
             raise UserError(f"take-off failed: {exc}") from exc
-        deadline = time.monotonic() + plan.connect_timeout_s
-        while (first := link.telemetry()) is None:
-            if time.monotonic() > deadline:
-                raise UserError(f"{link.name} sent no telemetry within {plan.connect_timeout_s:.0f} s")
-            time.sleep(0.02)
-        home_m = (first.x_m, first.y_m)
-        controller = link_limits(plan.controller, link)
-        pilot = Pilot(controller, plan.watchdog, link.expected_telemetry_period_s, home_m,
-                      list(plan.instructions))
-        if plan.log_path:
-            writer = FlightLogWriter(plan.log_path, flight_header(
-                link.name, controller, plan.watchdog, link.expected_telemetry_period_s, home_m,
-                plan.instructions))
-            bus.add_callback(writer.write)
         loop = RuntimeLoop(link, policy, pilot, bus, plan.loop, [timed_operator(t) for t in plan.timed])
         try:
             stats = loop.run()
