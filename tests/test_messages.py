@@ -67,12 +67,12 @@ def test_refuses_missing_field_nan_and_oversize():
     with pytest.raises(MessageError, match="UTF-8"):
         decode_message(b"\xff\xfe{}")
     with pytest.raises(MessageError, match="sum to"):
-        PredictionInfo(time_s=0, frame_index=0, weights=(0.2, 0.2), means=(0, 0), sigma=0.05, translation=0,
+        PredictionInfo(time_s=0, frame_index=0, weights=(0.0, 0.0), means=(0, 0), sigma=0.05, translation=0,
                        latency_ms=0)
 
 
 def test_version_1_commands_decode_to_the_same_values_without_a_chosen_direction():
-    assert MESSAGES_VERSION == 2
+    assert MESSAGES_VERSION == 3
     v1 = ('{"time_s":2.0,"forward_mps":4.0,"right_mps":0.5,"yaw_rate_rps":-0.2,"source":"policy",'
           '"frame_index":7,"up_mps":0.0,"sent":true,"kind":"command"}')
     assert decode_message(v1) == SAMPLES[3]
@@ -131,3 +131,10 @@ def test_structured_fuzz_decodes_to_valid_message_or_refuses(message, patch):
         if isinstance(value, float):
             assert math.isfinite(value)
     assert decode_message(decoded.to_json()) == decoded
+
+
+def test_a_prediction_keeps_the_policys_own_weights():
+    """The oracle's roads at a crossing are each certain (weight 1): the message keeps them so."""
+    info = PredictionInfo(time_s=0, frame_index=0, weights=(1.0, 1.0, 1.0), means=(0.9, 0.0, -0.9), sigma=0.05,
+                          translation=0, latency_ms=0)
+    assert decode_message(info.to_json()).weights == (1.0, 1.0, 1.0)

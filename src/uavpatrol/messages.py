@@ -31,7 +31,9 @@ operator       event      in            stop / resume / return / land / instruct
 Versions (:data:`MESSAGES_VERSION`, written in the flight log's header): 1 had no
 ``instruction`` message and no ``chosen_direction`` / ``instruction_id`` in ``command``;
 version 2 added them as optional fields (None when absent), so a version-1 message still
-decodes, to the same values it had.
+decodes, to the same values it had. Version 3 carries a prediction's weights as the policy
+gave them (versions 1 and 2 renormalised them to sum to 1, which split the oracle's
+certain roads at a crossing into faint ones); older predictions still decode.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ import math
 from dataclasses import MISSING, asdict, dataclass, fields
 from typing import ClassVar
 
-MESSAGES_VERSION = 2
+MESSAGES_VERSION = 3
 """Version of this table (see the module docstring); every older version still decodes."""
 MAX_MESSAGE_BYTES = 1_000_000
 """Largest encoded message accepted by :func:`decode_message` (a JPEG preview fits)."""
@@ -62,6 +64,7 @@ FAULT_KINDS = (
     "command_limited",    # a command was clipped to the safety limits
     "operator_stop",      # the operator stopped the drone
     "policy_error",       # the predictor raised
+    "autopilot_text",     # the autopilot's own warning or error (MAVLink STATUSTEXT)
 )
 SEVERITIES = ("info", "warning", "fault")
 OPERATOR_ACTIONS = ("stop", "resume", "return", "land", "instruction")
@@ -278,8 +281,12 @@ class FrameInfo(_Message):
 @dataclass(frozen=True)
 class PredictionInfo(_Message):
     """The predictor's output for frame ``frame_index``: the direction mixture
-    (``weights`` sum to 1, ``means`` in [-1, 1], ``sigma`` > 0), the translation in
-    [-1, 1], and how long the prediction took [ms]."""
+    (``weights`` each in [0, 1] with a positive sum, ``means`` in [-1, 1], ``sigma`` > 0),
+    the translation in [-1, 1], and how long the prediction took [ms].
+
+    The weights are the policy's own, not renormalised: a network's sum to 1 (softmax), the
+    oracle's are 1 per road it sees (each road certain), and the controller's candidate
+    threshold reads them as they are."""
 
     kind: ClassVar[str] = "prediction"
     rate_hz: ClassVar[float | None] = 10.0
@@ -300,8 +307,8 @@ class PredictionInfo(_Message):
         m = _vector("means", self.means, -1.0, 1.0)
         if len(w) != len(m):
             raise MessageError(f"weights ({len(w)}) and means ({len(m)}) differ in length")
-        if abs(sum(w) - 1.0) > 1e-3:
-            raise MessageError(f"weights sum to {sum(w)}, not 1")
+        if not sum(w) > 0.0:
+            raise MessageError(f"weights sum to {sum(w)}; at least one must be positive")
         object.__setattr__(self, "weights", w)
         object.__setattr__(self, "means", m)
         _number("sigma", self.sigma, 1e-6, 10.0)

@@ -58,7 +58,7 @@ def test_oracle_completes_the_route_and_turns_left_at_the_junction(world):
     last = result.rows[-1]
     assert math.dist((last["x_m"], last["y_m"]), LEFT_AT_X.end_m) <= 15.0
     notes = [n for _, n in result.notes]
-    assert notes[:3] == ["instruction 1 queued: yaw 90 deg at (150, 0) m", "idle --start--> patrolling",
+    assert notes[:3] == ["instruction 1 queued: yaw 90 deg at (150, 0) m", "idle --start--> patrolling (runtime)",
                          "instruction 1 activated"]
     assert "instruction 1 done" in notes
 
@@ -101,3 +101,19 @@ def test_instruction_file_entries():
         with pytest.raises(ValueError) as info:
             parse_instruction_entries(bad)
         assert str(info.value).startswith(message)
+
+
+def test_a_patrol_writes_a_flight_log_that_replays_identically(world, tmp_path):
+    """The patrol runs the flight's loop: its log replays through a fresh pilot command for command."""
+    from uavpatrol.runtime.replay import replay_log
+
+    env = PatrolEnv(world, EnvConfig())
+    timed = [TimedInput(3.0, PatrolEvent.STOP, "stop"), TimedInput(4.0, PatrolEvent.RESUME, "resume")]
+    result = run_patrol(env, LEFT_AT_X, TruthPolicy(OraclePolicy(world.roads)), ControllerConfig(),
+                        list(LEFT_AT_X.instructions), timed, PatrolConfig(max_time_s=20.0), seed=3,
+                        flight_log=tmp_path / "flight.jsonl")
+    replayed = replay_log(tmp_path / "flight.jsonl")
+    assert replayed.commands == len(result.rows) == 201
+    assert replayed.identical
+    sources = [r["mode"] for r in result.rows]
+    assert sources.count("stop") == 10  # held by the pilot's operator stop from 3 s to 4 s

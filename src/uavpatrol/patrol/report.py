@@ -117,12 +117,13 @@ def draw_failure(view_bgr: np.ndarray, transform: MapTransform, route_line_m: np
     return out
 
 
-def overlay_frame(frame_bgr: np.ndarray, prediction: Prediction, step: ControlStep, threshold: float,
+def overlay_frame(frame_bgr: np.ndarray, prediction: Prediction | None, step: ControlStep, threshold: float,
                   time_s: float) -> np.ndarray:
-    """The Fig. 6 overlay (density fan, candidates, chosen in yellow, translation bar) plus a status line."""
+    """The Fig. 6 overlay (density fan, candidates, chosen in yellow, translation bar) plus a
+    status line; the status line alone on a frame without a prediction (the policy failed)."""
     chosen = None if step.chosen is None else step.chosen.direction
-    out = draw_prediction_on_frame(frame_bgr, prediction.mixture, prediction.translation, chosen_direction=chosen,
-                                   threshold=threshold)
+    out = frame_bgr.copy() if prediction is None else draw_prediction_on_frame(
+        frame_bgr, prediction.mixture, prediction.translation, chosen_direction=chosen, threshold=threshold)
     status = f"{time_s:6.1f} s  {step.mode}"
     if step.instruction_id is not None:
         status += f"  instruction {step.instruction_id}"
@@ -144,7 +145,7 @@ class OverlayVideo:
         self.writer = VideoWriter(path, *self.size, fps, crf=26)
         self.threshold, self.dt_s, self.frames = threshold, dt_s, 0
 
-    def __call__(self, frame_bgr: np.ndarray, prediction: Prediction, step: ControlStep) -> None:
+    def __call__(self, frame_bgr: np.ndarray, prediction: Prediction | None, step: ControlStep) -> None:
         big = cv2.resize(frame_bgr, self.size, interpolation=cv2.INTER_LINEAR)
         self.writer.write(overlay_frame(big, prediction, step, self.threshold, self.frames * self.dt_s))
         self.frames += 1

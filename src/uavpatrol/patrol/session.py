@@ -4,7 +4,9 @@
 (``auto``: generated from the world, see :mod:`uavpatrol.patrol.route`) and the
 instructions (the route's own map instructions unless an instructions file is given,
 format in :mod:`uavpatrol.patrol.runner`), flies it and writes, atomically,
-``OUT/report.json``, ``track.csv``, ``route.json``, ``route.png`` and ``video.mp4``.
+``OUT/report.json``, ``track.csv``, ``route.json``, ``route.png``, ``video.mp4`` and the
+flight log ``flight.jsonl`` (the runtime's messages, as a flight writes them; ``uavpatrol
+replay OUT/flight.jsonl`` replays it).
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ from uavpatrol.sim.env import EnvConfig, PatrolEnv
 from uavpatrol.sim.map_render import render_map
 
 ORACLE = "oracle"
+FLIGHT_LOG = "flight.jsonl"
+"""The patrol's flight log in its folder, as ``uavpatrol fly --log`` writes one (``uavpatrol replay`` reads it)."""
 
 
 def load_policy(spec: str, world, threads: int | None = None,
@@ -75,10 +79,11 @@ def load_instructions(path: str | None, route: Route):
 
 
 def fly(world, policy, route: Route, map_instructions, timed, controller_config: ControllerConfig,
-        env_config: EnvConfig, seed: int, on_frame=None, on_progress=None) -> PatrolResult:
+        env_config: EnvConfig, seed: int, on_frame=None, on_progress=None, flight_log: Path | None = None
+        ) -> PatrolResult:
     env = PatrolEnv(world, env_config)
     result = run_patrol(env, route, policy, controller_config, map_instructions, timed, PatrolConfig(), seed,
-                        on_frame=on_frame, on_progress=on_progress)
+                        on_frame=on_frame, on_progress=on_progress, flight_log=flight_log)
     result.report["world"] = world.to_meta()
     result.report["env"] = {"altitude_m": env_config.altitude_m, "hfov_deg": env_config.hfov_deg,
                             "gps_noise": env_config.gps.enabled, "frame_px": [env_config.width_px,
@@ -123,7 +128,8 @@ def patrol_to_folder(world, policy_spec: str, out: Path, route_spec: str = "auto
                             env_config.dt_s) if video else None
         try:
             result = fly(world, policy, route, map_instructions, timed, controller_config, env_config, seed,
-                         on_frame=sink, on_progress=advance if bar is not None else None)
+                         on_frame=sink, on_progress=advance if bar is not None else None,
+                         flight_log=folder / FLIGHT_LOG)
         except BaseException:
             if sink is not None:
                 sink.abort()

@@ -1,6 +1,6 @@
 """The replayable flight log: JSON lines, one runtime message per line after a header.
 
-Line 1 is the header ``{"log": "uavpatrol-flight", "version": 2, "link", "controller",
+Line 1 is the header ``{"log": "uavpatrol-flight", "version": 3, "link", "controller",
 "watchdog", "telemetry_period_s", "home_m", "instructions"}``: what
 :mod:`uavpatrol.runtime.replay` needs to rebuild the same :class:`~uavpatrol.runtime.pilot.Pilot`.
 Every following line is one message of :mod:`uavpatrol.messages` in the order the

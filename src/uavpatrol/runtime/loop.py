@@ -12,6 +12,10 @@ within milliseconds and the hold for a stale frame is sent as soon as it is due.
    ``InstructionProgress`` and ``Command`` messages to the bus (the station, the flight log);
    once a second a ``Status`` names the instruction steering the patrol.
 
+The same tick drives the simulator's patrols (:mod:`uavpatrol.patrol.runner`): there the
+clock is the simulator's and the patrol calls :meth:`RuntimeLoop.tick` once per simulator
+step, so a benchmarked patrol runs exactly the code a flight runs.
+
 The operator stop works even when a tick is stuck: the bus runs the loop's stop handler in
 the station's thread, which holds the drone through the link at once; a tick that was in
 progress when the stop came sends nothing (its command is logged with ``sent = false``).
@@ -23,7 +27,7 @@ import base64
 import collections
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import cv2
@@ -32,7 +36,7 @@ import numpy as np
 from uavpatrol.link.base import CameraFrame, DroneLink
 from uavpatrol.runtime.bus import MessageBus
 from uavpatrol.messages import Fault, FrameInfo, Operator, PredictionInfo, Status
-from uavpatrol.runtime.pilot import Pilot
+from uavpatrol.runtime.pilot import Pilot, TickResult
 from uavpatrol.runtime.policy import Policy
 
 MAX_FAULTS_PER_TICK = 20
@@ -62,14 +66,18 @@ class RuntimeLoop:
     """Runs one flight over ``link``; every message goes to ``bus`` (subscribe before :meth:`run`)."""
 
     def __init__(self, link: DroneLink, policy: Policy, pilot: Pilot, bus: MessageBus,
-                 config: LoopConfig = LoopConfig(), scheduled: Sequence[Operator] = ()):
+                 config: LoopConfig = LoopConfig(), scheduled: Sequence[Operator] = (),
+                 clock: Callable[[], float] = time.monotonic):
         """``scheduled``: operator inputs to apply once the flight clock reaches their
-        ``time_s`` (an instructions file's timed entries), as if the station had sent them."""
+        ``time_s`` (an instructions file's timed entries), as if the station had sent them.
+        ``clock``: seconds on the clock the link stamps its frames and telemetry with
+        (monotonic for a real link; the simulator's time for a stepped patrol)."""
         self.link, self.policy, self.pilot, self.bus, self.config = link, policy, pilot, bus, config
         self._scheduled = collections.deque(sorted(scheduled, key=lambda m: m.time_s))
         self.period_s = 1.0 / config.rate_hz
         self.stale_s = pilot.watchdog.config.stale_input_s
-        self._t0 = time.monotonic()
+        self._clock = clock
+        self._t0 = clock()
         self._end = threading.Event()
         self._stop_requested = threading.Event()
         self._send_lock = threading.Lock()
@@ -79,13 +87,15 @@ class RuntimeLoop:
         self._ticks = 0
         self._max_overrun_s = 0.0
         self._last_status_s = -1.0
+        self.last_tick: TickResult | None = None
+        """The pilot's answer of the latest tick."""
         self.latencies_s: list[float] = []
         """Frame arrival -> command sent [s], one per tick that answered a new frame."""
         bus.add_stop_handler(self._operator_stop_now)
 
     def now_s(self) -> float:
-        """Flight clock [s]: monotonic seconds since :meth:`run` started."""
-        return time.monotonic() - self._t0
+        """Flight clock [s]: seconds since :meth:`run` (or :meth:`start`) started."""
+        return self._clock() - self._t0
 
     def _rel(self, monotonic_s: float) -> float:
         return max(0.0, monotonic_s - self._t0)
@@ -104,7 +114,7 @@ class RuntimeLoop:
         """Fly until the duration is over, :meth:`stop` is called, or the patrol has landed;
         returns tick statistics. Never raises for link or policy faults (they become faults).
         The flight clock starts now."""
-        self._t0 = last_tick = last_frame_tick = time.monotonic()
+        self._t0 = last_tick = last_frame_tick = self._clock()
         last_index = -1
         while not self._end.is_set():
             if self.config.duration_s is not None and self.now_s() >= self.config.duration_s:
@@ -118,11 +128,11 @@ class RuntimeLoop:
                 if stale_at_s > last_tick:
                     deadline = min(deadline, stale_at_s)
             earliest = min(last_frame_tick + 0.5 * self.period_s, deadline)
-            pause = earliest - time.monotonic()
+            pause = earliest - self._clock()
             if pause > 0 and self._end.wait(pause):
                 break
             frame = self.link.wait_frame(last_index, deadline)
-            tick_start = time.monotonic()
+            tick_start = self._clock()
             if tick_start - deadline > 0:
                 self._max_overrun_s = max(self._max_overrun_s, tick_start - deadline)
             if frame is not None:
@@ -142,6 +152,21 @@ class RuntimeLoop:
         return {"ticks": self._ticks, "max_overrun_ms": self._max_overrun_s * 1e3,
                 "latencies_ms": [x * 1e3 for x in self.latencies_s]}
 
+    @property
+    def prediction(self) -> PredictionInfo | None:
+        """The latest prediction published (for frame ``prediction.frame_index``)."""
+        return self._prediction
+
+    def start(self) -> None:
+        """Start the flight clock for a patrol that calls :meth:`tick` itself."""
+        self._t0 = self._clock()
+
+    def tick(self, frame: CameraFrame | None) -> TickResult:
+        """One tick now, on ``frame`` when it is new (what :meth:`run` does each period);
+        the patrol's state is then :attr:`pilot`'s."""
+        self._tick(frame)
+        return self.last_tick
+
     def _publish_faults(self, now: float, faults) -> None:
         faults = list(faults)
         for kind, severity, detail in faults[:MAX_FAULTS_PER_TICK]:
@@ -151,10 +176,10 @@ class RuntimeLoop:
                                    detail=f"{len(faults) - MAX_FAULTS_PER_TICK} more faults this tick"))
 
     def _tick(self, frame: CameraFrame | None) -> None:
-        mono = time.monotonic()
+        mono = self._clock()
         now = self._rel(mono)
         operator = [replace(m, time_s=now) for m in self.bus.take_operator()]
-        while self._scheduled and self._scheduled[0].time_s <= now:
+        while self._scheduled and self._scheduled[0].time_s <= now + 1e-9:
             operator.append(replace(self._scheduled.popleft(), time_s=now))
         for message in operator:
             self.bus.publish(message)
@@ -187,10 +212,11 @@ class RuntimeLoop:
                 elif command.source not in ("return", "land") or result.step is not None:
                     self.link.send_velocity(command.forward_mps, command.right_mps, command.yaw_rate_rps,
                                             command.up_mps)
-        sent = time.monotonic()
+        sent = self._clock()
         if frame is not None:
             self.latencies_s.append(sent - frame.arrival_time_s)
         self.bus.publish(command)
+        self.last_tick = replace(result, command=command)
         self._ticks += 1
         if now - self._last_status_s >= 1.0:
             self._last_status_s = now
@@ -214,10 +240,8 @@ class RuntimeLoop:
         start = time.perf_counter()
         try:
             prediction = self.policy.predict(frame.image_bgr, self.link.telemetry())
-            weights = tuple(float(w) for w in prediction.mixture.weights)
-            total = sum(weights)
             info = PredictionInfo(
-                time_s=now, frame_index=frame.index, weights=tuple(w / total for w in weights),
+                time_s=now, frame_index=frame.index, weights=tuple(float(w) for w in prediction.mixture.weights),
                 means=tuple(float(np.clip(m, -1.0, 1.0)) for m in prediction.mixture.means),
                 sigma=float(prediction.mixture.sigma),
                 translation=float(np.clip(0.0 if prediction.translation is None else prediction.translation, -1, 1)),
