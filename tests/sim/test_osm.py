@@ -122,7 +122,11 @@ def test_bad_or_missing_files(tmp_path):
         load_world(str(junk))
     with pytest.raises(UserError, match="does not exist"):
         load_world(str(tmp_path / "missing.osm"))
-    odd = tmp_path / "roads.shp"
+    odd = tmp_path / "roads.dxf"
     odd.write_text("x")
     with pytest.raises(UserError, match="unknown road file type"):
         load_world(str(odd))
+    junk_shp = tmp_path / "roads.shp"
+    junk_shp.write_text("x")
+    with pytest.raises(UserError, match="roads.shp is not a readable shapefile"):
+        load_world(str(junk_shp))

@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 
 from uavpatrol.errors import UserError
-from uavpatrol.sim.road_import import NoRoadsError, Way, network_from_ways
+from uavpatrol.sim.road_import import DEFAULT_HIGHWAYS, NoRoadsError, network_from_ways, ways_from_lines
 from uavpatrol.sim.roads import RoadNetwork
 
 
@@ -29,8 +29,9 @@ def _lines(geometry: dict) -> list[list]:
     return []
 
 
-def read_geojson(path) -> tuple[RoadNetwork, tuple[float, float]]:
-    """Roads of a GeoJSON file: a FeatureCollection, a Feature or a bare geometry."""
+def read_geojson(path, highways: tuple[str, ...] = DEFAULT_HIGHWAYS) -> tuple[RoadNetwork, tuple[float, float]]:
+    """Roads of the patrollable ``highways`` classes in a GeoJSON file: a FeatureCollection,
+    a Feature or a bare geometry."""
     path = Path(path)
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
@@ -48,9 +49,7 @@ def read_geojson(path) -> tuple[RoadNetwork, tuple[float, float]]:
         features = [data]
     else:
         features = [{"type": "Feature", "geometry": data, "properties": {}}]
-    positions: dict[int, tuple[float, float]] = {}
-    ids: dict[tuple[int, int], int] = {}
-    ways = []
+    lines = []
     for k, feature in enumerate(features):
         if not isinstance(feature, dict):
             raise UserError(f"{path}: feature {k} is not an object")
@@ -58,23 +57,20 @@ def read_geojson(path) -> tuple[RoadNetwork, tuple[float, float]]:
         tags = {str(key): str(value) for key, value in props.items() if value is not None}
         tags.setdefault("highway", "residential")
         for line in _lines(feature.get("geometry")):
-            refs = []
+            points = []
             try:
                 for point in line:
                     lon, lat = float(point[0]), float(point[1])
                     if not (-180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0):
                         raise UserError(f"{path}: feature {k} has the point ({point[0]}, {point[1]}) outside "
                                         "longitude/latitude range; GeoJSON must be WGS84 (lon, lat) degrees")
-                    key = (round(lon * 1e7), round(lat * 1e7))
-                    if key not in ids:
-                        ids[key] = len(ids)
-                        positions[ids[key]] = (lat, lon)
-                    refs.append(ids[key])
+                    points.append((lat, lon))
             except (TypeError, ValueError, IndexError) as exc:
                 raise UserError(f"{path}: feature {k} has a malformed coordinate ({exc}); "
                                 "a LineString is a list of [lon, lat] pairs") from exc
-            ways.append(Way(len(ways), tuple(refs), tags))
+            lines.append((points, tags))
+    positions, ways = ways_from_lines(lines)
     try:
-        return network_from_ways(positions, ways)
+        return network_from_ways(positions, ways, highways)
     except NoRoadsError as exc:
         raise UserError(f"{path} holds no roads ({exc}); give LineString or MultiLineString features") from exc

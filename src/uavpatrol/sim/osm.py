@@ -13,7 +13,7 @@ from pathlib import Path
 import osmium
 
 from uavpatrol.errors import UserError
-from uavpatrol.sim.road_import import NoRoadsError, Way, network_from_ways, road_attributes
+from uavpatrol.sim.road_import import DEFAULT_HIGHWAYS, NoRoadsError, Way, network_from_ways, road_attributes
 from uavpatrol.sim.roads import RoadNetwork
 
 
@@ -22,8 +22,8 @@ def _no_roads(path: Path, why: str) -> UserError:
                      "e.g. from openstreetmap.org 'Export' or an extract cut with osmium")
 
 
-def read_osm_xml(path) -> tuple[RoadNetwork, tuple[float, float]]:
-    """Roads of an OpenStreetMap XML file."""
+def read_osm_xml(path, highways: tuple[str, ...] = DEFAULT_HIGHWAYS) -> tuple[RoadNetwork, tuple[float, float]]:
+    """Roads of the patrollable ``highways`` classes in an OpenStreetMap XML file."""
     path = Path(path)
     try:
         root = ET.parse(path).getroot()
@@ -47,13 +47,14 @@ def read_osm_xml(path) -> tuple[RoadNetwork, tuple[float, float]]:
         raise UserError(f"{path} has a node or way with a missing or bad id/lat/lon/ref ({exc}); "
                         "re-export the file") from exc
     try:
-        return network_from_ways(positions, ways)
+        return network_from_ways(positions, ways, highways)
     except NoRoadsError as exc:
         raise _no_roads(path, str(exc)) from exc
 
 
-def read_osm_pbf(path) -> tuple[RoadNetwork, tuple[float, float]]:
-    """Roads of an OpenStreetMap PBF file (two passes: road ways, then their nodes)."""
+def read_osm_pbf(path, highways: tuple[str, ...] = DEFAULT_HIGHWAYS) -> tuple[RoadNetwork, tuple[float, float]]:
+    """Roads of the patrollable ``highways`` classes in an OpenStreetMap PBF file (two
+    passes: road ways, then their nodes)."""
     path = Path(path)
     try:
         with open(path, "rb") as fh:
@@ -61,7 +62,7 @@ def read_osm_pbf(path) -> tuple[RoadNetwork, tuple[float, float]]:
         ways = []
         for obj in osmium.FileProcessor(str(path), osmium.osm.WAY):
             tags = dict(obj.tags)
-            if road_attributes(tags) is not None:
+            if road_attributes(tags, highways) is not None:
                 ways.append(Way(obj.id, tuple(n.ref for n in obj.nodes), tags))
         needed = {n for way in ways for n in way.nodes}
         positions = {}
@@ -74,6 +75,6 @@ def read_osm_pbf(path) -> tuple[RoadNetwork, tuple[float, float]]:
     except RuntimeError as exc:
         raise UserError(f"{path} is not a valid OpenStreetMap PBF file ({exc}); re-download or re-export it") from exc
     try:
-        return network_from_ways(positions, ways)
+        return network_from_ways(positions, ways, highways)
     except NoRoadsError as exc:
         raise _no_roads(path, str(exc)) from exc

@@ -1,7 +1,8 @@
 """A world to fly over: a road network, the ground it lies on, and where it is on Earth.
 
 :func:`load_world` builds one from a seed (procedural) or from a road file
-(OpenStreetMap ``.osm`` / ``.osm.pbf``, GeoJSON), optionally with a georeferenced
+(OpenStreetMap ``.osm`` / ``.osm.pbf``, GeoJSON, shapefile, GeoPackage, OSMnx GraphML)
+of the patrollable highway classes, optionally with a georeferenced
 orthophoto as the ground. World coordinates are ENU metres
 (:mod:`uavpatrol.geometry.conventions`); ``origin_lat_lon`` is the WGS84 position of
 world (0, 0).
@@ -19,15 +20,21 @@ from uavpatrol.errors import UserError
 from uavpatrol.sim import projection
 from uavpatrol.sim.generator import generate_road_network, junction_kind
 from uavpatrol.sim.geojson import read_geojson
+from uavpatrol.sim.geopackage import read_geopackage
+from uavpatrol.sim.graphml import read_graphml
 from uavpatrol.sim.ground import Ground, TiledGround
 from uavpatrol.sim.ground_cover import build_ground_cover
 from uavpatrol.sim.orthophoto import load_orthophoto
 from uavpatrol.sim.osm import read_osm_pbf, read_osm_xml
+from uavpatrol.sim.road_import import DEFAULT_HIGHWAYS
 from uavpatrol.sim.roads import RoadNetwork
+from uavpatrol.sim.shapefile_roads import read_shapefile
 from uavpatrol.sim.tiles import TileDrawer
 
 DEFAULT_ORIGIN_LAT_LON = (47.397742, 8.545594)  # PX4 SITL's default home, so simulated GPS agrees with it
-ROAD_FILE_KINDS = {".osm": "OpenStreetMap XML", ".pbf": "OpenStreetMap PBF", ".geojson": "GeoJSON", ".json": "GeoJSON"}
+ROAD_FILE_KINDS = {".osm": "OpenStreetMap XML", ".pbf": "OpenStreetMap PBF", ".geojson": "GeoJSON", ".json": "GeoJSON",
+                   ".shp": "shapefile", ".gpkg": "GeoPackage", ".graphml": "OSMnx GraphML"}
+ROAD_FILES_TEXT = ".osm, .osm.pbf, .geojson, .shp, .gpkg or .graphml"
 
 
 @dataclass
@@ -101,28 +108,34 @@ def procedural_world(seed: int) -> World:
                  details={"ground_cover": cover.counts()}, spec=str(seed))
 
 
-def _read_roads(path: Path):
+def _read_roads(path: Path, highways: tuple[str, ...]):
     """(network, origin_lat_lon, kind) from a road file; UserError for anything wrong with it."""
     name = path.name.lower()
     if not path.exists():
         raise UserError(f"road file {path} does not exist; give a world seed (e.g. 0) or the path of an "
-                        ".osm, .osm.pbf or .geojson file")
+                        f"{ROAD_FILES_TEXT} file")
     if not path.is_file():
-        raise UserError(f"{path} is not a file; give a world seed or the path of an .osm, .osm.pbf or .geojson file")
+        raise UserError(f"{path} is not a file; give a world seed or the path of an {ROAD_FILES_TEXT} file")
     if name.endswith(".osm.pbf") or name.endswith(".pbf"):
-        return (*read_osm_pbf(path), "osm-pbf")
-    if name.endswith(".osm"):
-        return (*read_osm_xml(path), "osm-xml")
-    if name.endswith(".geojson") or name.endswith(".json"):
-        return (*read_geojson(path), "geojson")
-    raise UserError(f"{path}: unknown road file type; use .osm (OpenStreetMap XML), .osm.pbf or .geojson")
+        return (*read_osm_pbf(path, highways), "osm-pbf")
+    readers = {".osm": (read_osm_xml, "osm-xml"), ".geojson": (read_geojson, "geojson"),
+               ".json": (read_geojson, "geojson"), ".shp": (read_shapefile, "shapefile"),
+               ".gpkg": (read_geopackage, "geopackage"), ".graphml": (read_graphml, "graphml")}
+    reader = readers.get(path.suffix.lower())
+    if reader is None:
+        raise UserError(f"{path}: unknown road file type; use {ROAD_FILES_TEXT}")
+    return (*reader[0](path, highways), reader[1])
 
 
-def imported_world(path, orthophoto: str | None = None, gsd_m: float | None = None) -> World:
-    """A world from a road file, with procedural ground cover or an orthophoto as the ground."""
+def imported_world(path, orthophoto: str | None = None, gsd_m: float | None = None,
+                   highways: tuple[str, ...] = DEFAULT_HIGHWAYS) -> World:
+    """A world from a road file (its roads of the ``highways`` classes), with procedural ground
+    cover or an orthophoto as the ground."""
     path = Path(path)
-    network, origin, kind = _read_roads(path)
+    network, origin, kind = _read_roads(path, tuple(highways))
     details: dict = {"road_file": str(path)}
+    if tuple(highways) != DEFAULT_HIGHWAYS:
+        details["highways"] = list(highways)
     if orthophoto is not None:
         ground = load_orthophoto(Path(orthophoto), origin, gsd_m)
         details["orthophoto"] = ground.describe()
@@ -137,8 +150,11 @@ def imported_world(path, orthophoto: str | None = None, gsd_m: float | None = No
                  spec=str(path))
 
 
-def load_world(spec: str | int, orthophoto: str | None = None, gsd_m: float | None = None) -> World:
-    """A world from a seed (int or digit string) or a road file path, optionally with an orthophoto.
+def load_world(spec: str | int, orthophoto: str | None = None, gsd_m: float | None = None,
+               highways: tuple[str, ...] = DEFAULT_HIGHWAYS) -> World:
+    """A world from a seed (int or digit string) or a road file path (its roads of the
+    patrollable ``highways`` classes, :func:`uavpatrol.sim.road_import.parse_highways`),
+    optionally with an orthophoto.
 
     Raises UserError for a negative seed, a missing, unreadable or malformed file, a file
     without roads, an unknown file type, an orthophoto without a scale, or an orthophoto
@@ -147,7 +163,7 @@ def load_world(spec: str | int, orthophoto: str | None = None, gsd_m: float | No
     if isinstance(spec, (int, np.integer)) or (isinstance(spec, str) and spec.strip().lstrip("-").isdigit()):
         seed = int(spec)
         if orthophoto is not None:
-            raise UserError("an orthophoto needs roads that match it: give a road file (.osm, .osm.pbf, .geojson) "
+            raise UserError(f"an orthophoto needs roads that match it: give a road file ({ROAD_FILES_TEXT}) "
                             "as the world, not a seed")
         return procedural_world(seed)
-    return imported_world(Path(str(spec)), orthophoto, gsd_m)
+    return imported_world(Path(str(spec)), orthophoto, gsd_m, highways)
