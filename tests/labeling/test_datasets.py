@@ -91,7 +91,7 @@ def test_batch_manifest_gives_road_widths_and_frames_caps_each_video(videos, tmp
                  "--min-motion", "60"]) == 0
     assert "2 labelled" in capsys.readouterr().out
     rows_a, rows_b = read_table(out / "a" / "labels.csv"), read_table(out / "b" / "labels.csv")
-    assert (len(rows_a), len(rows_b)) == (13, 13)  # of 36 frames; each label needs a later pair frame
+    assert (len(rows_a), len(rows_b)) == (21, 21)  # of 30 frames; the last ones lack a later frame far enough
     assert max(int(r["frame"]) for r in rows_a + rows_b) <= 29
     assert all(float(r["road_width_frac"]) == int(r["frame"]) / 100 for r in rows_a)
     assert all(r["road_width_frac"] == "" for r in rows_b)

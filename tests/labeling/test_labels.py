@@ -5,7 +5,7 @@ import pytest
 
 from uavpatrol.geometry.view import view_ahead_of_navigator
 from uavpatrol.labeling.labels import (LabelRules, beyond_stop_distance, box_centre, label_from_centres,
-                                       moved_enough, smooth_directions)
+                                       label_from_tangent, moved_enough, smooth_directions, tangent_from_track)
 
 
 def test_walk_straight_up_is_direction_zero_and_translation_of_its_column():
@@ -46,11 +46,37 @@ def test_stop_rule_measures_from_bottom_centre():
     assert beyond_stop_distance((959.5 - 1100.01, 1079.0), 1920, 1080, rules)
 
 
-def test_smoothing_averages_only_labelled_frames_of_the_window():
+def test_smoothing_averages_only_labelled_frames_of_the_centred_window():
     out = smooth_directions([0, 1, 2, 5, 6], [0.3, 0.6, 0.9, 0.1, 0.2], 3)
-    np.testing.assert_allclose(out, [0.3, 0.45, 0.6, 0.1, 0.15])
+    np.testing.assert_allclose(out, [0.45, 0.6, 0.75, 0.15, 0.15])
     np.testing.assert_array_equal(smooth_directions([0, 1], [0.5, -0.5], 1), [0.5, -0.5])
 
 
 def test_box_centre_is_the_truth_convention():
     assert box_centre((10, 20, 5, 7)) == (12.5, 23.5)
+
+
+def test_tangent_of_a_circular_turn_is_exact_where_the_chord_leads():
+    """A walker on a circle of radius 60 px at 1 px per frame: the quadratic fit over
+    frames -10..10 gives the heading at frame 0 to a hundredth of a degree; the chord
+    to frame 20 points 9.5 deg into the turn."""
+    radius = 60.0
+    t = np.arange(-10, 11)
+    angle = t / radius
+    points = np.stack([radius * np.sin(angle), radius * (1 - np.cos(angle))], axis=1)
+    tangent = tangent_from_track(t, points)
+    assert math.degrees(math.atan2(tangent[1], tangent[0])) == pytest.approx(0.0, abs=0.01)
+    assert np.hypot(*tangent) == pytest.approx(1.0, abs=5e-3)
+    chord_end = np.array([radius * math.sin(20 / radius), radius * (1 - math.cos(20 / radius))])
+    assert math.degrees(math.atan2(chord_end[1], chord_end[0])) == pytest.approx(9.55, abs=0.01)
+
+
+def test_tangent_of_two_points_is_their_line_and_one_time_is_refused():
+    np.testing.assert_allclose(tangent_from_track([0, 4], [(10, 10), (10, 2)]), [0, -2], atol=1e-12)
+    with pytest.raises(ValueError):
+        tangent_from_track([3, 3], [(0, 0), (1, 1)])
+
+
+def test_label_from_tangent_equals_the_line_through_the_same_points():
+    assert label_from_tangent((1000, 800), (-1, -2), 1920, 1080, 25) == label_from_centres(
+        (1000, 800), (999, 798), 1920, 1080, 25)

@@ -44,7 +44,9 @@ def test_known_walk_gives_its_labels(labelled):
         assert abs(float(row["translation"]) - translation) < 0.01
         # the walk heads 25 deg left in frame 0; the camera turns 0.15 deg/frame to the left
         assert float(row["direction"]) * 90 == pytest.approx(25.0 + 0.15 * i, abs=1.0)
-        assert j - i == math.ceil(20.0 / 1.2) or j - i == math.ceil(20.0 / 1.2) + 1
+        # the track reaches 10 px behind frame i from frame 9 on: then 10 px ahead complete the label
+        reach = 10.0 if i >= math.ceil(10.0 / 1.2) else 20.0
+        assert j - i in (math.ceil(reach / 1.2), math.ceil(reach / 1.2) + 1)
 
 
 def test_every_frame_is_labelled_or_listed_with_a_reason(labelled):
@@ -53,8 +55,8 @@ def test_every_frame_is_labelled_or_listed_with_a_reason(labelled):
     skipped = {int(r["frame"]): r["reason"] for r in read_table(out / "skipped.csv")}
     assert labelled_frames.isdisjoint(skipped)
     assert labelled_frames | set(skipped) == set(range(70))
-    # only the tail lacks a later frame 20 px away
-    assert min(skipped) >= 70 - 18 and all("video ended" in r for r in skipped.values())
+    # only the tail lacks a later frame 10 px away
+    assert min(skipped) >= 70 - 9 and all("video ended" in r for r in skipped.values())
     meta = json.loads((out / "meta.json").read_text())
     assert meta["status"] == "complete" and meta["labelled"] == len(labelled_frames) and meta["method"] == "fast"
 

@@ -15,7 +15,17 @@ The paper's rules, scaled with the frame width (their numbers are for 1920 px):
   at least 20 px from ``c``; nearer frames give too short a line for a stable angle;
 * stop rule: labelling stops when the navigator centre lies more than 1100 px from the
   bottom-centre of the frame;
-* smoothing: the direction is averaged over the last 3 labelled frames.
+* smoothing: the direction is averaged over 3 labelled frames.
+
+Exact at turns: the line from ``c`` to ``c'`` is the walk's direction about halfway
+between the two frames, not at frame ``i``: where the walker turns, it leads the walk by
+~10 frames (at a 90 deg corner over 3 m, ~10 deg). :func:`tangent_from_track` instead fits
+a quadratic in time to the tracked centres around frame ``i`` (half the minimum motion
+behind and ahead, all warped into frame ``i``) and takes its slope at frame ``i``: the
+walk's direction there, without that lead. Where no earlier centres exist (the first
+frames of a track), the fit runs over the frames ahead only; the label then needs the
+full minimum motion ahead. The smoothing window is centred on the frame for the same
+reason (a trailing mean lags).
 """
 
 from __future__ import annotations
@@ -76,6 +86,36 @@ def label_from_centres(start_px, end_px, frame_width_px: int, frame_height_px: i
     return direction, float(translation)
 
 
+def label_from_tangent(start_px, tangent, frame_width_px: int, frame_height_px: int,
+                       box_height_px: float) -> tuple[float, float]:
+    """``(direction, translation)`` of a walk through ``start_px`` heading along ``tangent``
+    ``(du, dv)`` (any length > 0) in frame ``i``; as :func:`label_from_centres`."""
+    start = np.asarray(start_px, float)
+    return label_from_centres(start, start + np.asarray(tangent, float), frame_width_px, frame_height_px,
+                              box_height_px)
+
+
+def tangent_from_track(times, points_px) -> np.ndarray:
+    """Velocity ``(du, dv)`` [px per time unit] at time 0 of the least-squares quadratic
+    through ``points_px (N, 2)`` at ``times (N,)`` (frames relative to the labelled one);
+    a straight line for fewer than 4 points or less than 3 distinct times.
+
+    Raises ValueError for fewer than 2 distinct times.
+    """
+    t = np.asarray(times, float)
+    points = np.asarray(points_px, float)
+    if points.shape != (len(t), 2):
+        raise ValueError(f"points {points.shape} do not match {len(t)} times")
+    distinct = len(np.unique(t))
+    if distinct < 2:
+        raise ValueError("a tangent needs points at two different times at least")
+    degree = 2 if len(t) >= 4 and distinct >= 3 else 1
+    scale = max(float(np.max(np.abs(t))), 1.0)
+    design = np.vander(t / scale, degree + 1, increasing=True)
+    coefficients, *_ = np.linalg.lstsq(design, points, rcond=None)
+    return coefficients[1] / scale
+
+
 def moved_enough(start_px, end_px, rules: LabelRules) -> bool:
     """True when the warped displacement reaches the minimum motion."""
     return math.dist(tuple(start_px), tuple(end_px)) >= rules.min_motion_px
@@ -88,8 +128,9 @@ def beyond_stop_distance(centre_px, frame_width_px: int, frame_height_px: int, r
 
 
 def smooth_directions(frames, directions, window: int) -> np.ndarray:
-    """Trailing mean of each direction with the labelled directions of the ``window - 1``
-    frames just before it (only frames ``f-window+1 .. f`` that were labelled count).
+    """Centred mean of each direction over the labelled frames ``f - window // 2 ..
+    f + (window - 1) // 2`` (frames of that span without a label do not count; a
+    trailing mean would lag behind turns).
 
     ``frames``: increasing frame indices ``(N,)``; ``directions``: ``(N,)`` in ``[-1, 1]``.
     Returns ``(N,)``. ``window = 1`` returns the directions unchanged.
@@ -102,8 +143,9 @@ def smooth_directions(frames, directions, window: int) -> np.ndarray:
         raise ValueError(f"smoothing window must be at least 1, got {window}")
     out = np.empty_like(directions)
     for k, frame in enumerate(frames):
-        first = np.searchsorted(frames, frame - window + 1)
-        out[k] = directions[first:k + 1].mean()
+        first = np.searchsorted(frames, frame - window // 2)
+        last = np.searchsorted(frames, frame + (window - 1) // 2, side="right")
+        out[k] = directions[first:last].mean()
     return out
 
 

@@ -43,9 +43,10 @@ from uavpatrol.errors import UserError
 from uavpatrol.geometry.homography import apply_homography
 from uavpatrol.labeling.crops import crop_ahead
 from uavpatrol.labeling.frames import FrameSource
-from uavpatrol.labeling.labels import (MIN_MOTION_PX_AT_REFERENCE, LabelRules, beyond_stop_distance, label_from_centres,
-                                      smooth_directions)
+from uavpatrol.labeling.labels import (MIN_MOTION_PX_AT_REFERENCE, LabelRules, beyond_stop_distance,
+                                      label_from_tangent, smooth_directions, tangent_from_track)
 from uavpatrol.labeling.matching import FlowConfig, FlowMatcher, SiftConfig, SiftMatcher
+from uavpatrol.labeling.reacquire import NavigatorSearch, SearchConfig
 from uavpatrol.labeling.tracker import CsrtTracker, PatchTracker, PatchTrackerConfig
 from uavpatrol.labeling.writer import DatasetWriter
 
@@ -66,6 +67,7 @@ class LabelConfig:
     flow: FlowConfig = field(default_factory=FlowConfig)
     sift: SiftConfig = field(default_factory=SiftConfig)
     patch: PatchTrackerConfig = field(default_factory=PatchTrackerConfig)
+    search: SearchConfig = field(default_factory=SearchConfig)
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -86,17 +88,56 @@ class LabelConfig:
 
 
 @dataclass
+class _Point:
+    """A tracked frame of a segment. ``to_first``: the homography mapping this frame into the
+    segment's first frame; ``matches``, ``inliers``, ``reprojection_px``: of the pair from the
+    frame before (none for the first)."""
+
+    frame: int
+    centre: tuple[float, float]
+    certain: bool
+    score: float
+    to_first: np.ndarray
+    matches: int = 1 << 30
+    inliers: int = 1 << 30
+    reprojection_px: float = 0.0
+
+
+class _Segment:
+    """An unbroken stretch of tracked frames: every consecutive pair has a homography."""
+
+    def __init__(self):
+        self.points: dict[int, _Point] = {}
+
+    def add(self, frame: int, centre, certain: bool, score: float, pair=None) -> None:
+        if pair is None:
+            self.points[frame] = _Point(frame, centre, certain, score, np.eye(3))
+        else:
+            self.points[frame] = _Point(frame, centre, certain, score, self.points[frame - 1].to_first @ pair.matrix,
+                                        pair.matches, pair.inliers, pair.reprojection_px)
+
+    def warped(self, frame: int, into: int) -> np.ndarray:
+        """The centre of ``frame`` seen in frame ``into``."""
+        point = self.points[frame]
+        return apply_homography(np.linalg.solve(self.points[into].to_first, point.to_first), point.centre)
+
+    def forget_before(self, frame: int) -> None:
+        for old in [f for f in self.points if f < frame]:
+            del self.points[old]
+
+
+@dataclass
 class _Reference:
-    """A frame waiting for its pair frame."""
+    """A frame waiting for the frame that completes its label: the first later certain frame
+    at least ``need_px`` away (half the minimum motion when the track reaches that far
+    behind it, from ``first_frame`` on; else the full minimum motion)."""
 
     frame: int
     centre: tuple[float, float]
     image: np.ndarray
     score: float
-    chain: np.ndarray = field(default_factory=lambda: np.eye(3))
-    matches: int = 1 << 30
-    inliers: int = 1 << 30
-    reprojection_px: float = 0.0
+    first_frame: int
+    need_px: float
 
 
 @dataclass
@@ -148,6 +189,8 @@ class _Labeller:
         # its key-patch threshold; CSRT keeps no score, NaN, and is always taken).
         self.min_certain_score = config.patch.keep_score if config.method == "fast" else -math.inf
         self.centre = None
+        self.search: NavigatorSearch | None = None
+        self.segment = _Segment()
         self.lost_reason = ""
         self.references: list[_Reference] = []
         self.rows: list[dict] = []
@@ -163,32 +206,46 @@ class _Labeller:
     def add_frame(self, k: int, bgr: np.ndarray, gray: np.ndarray) -> bool:
         """Process frame ``k``; False once labelling has stopped for the rest of the video."""
         image_for_tracker = bgr if self.colour else gray
-        if self.centre is None and not self.lost_reason:
+        if self.search is None:
             self.centre = self.tracker.start(image_for_tracker, self.box)
+            self.search = NavigatorSearch(gray, self.box, self.config.search)
             self.matcher.add(gray, self.box)
-            score = 1.0
+            self.segment.add(k, self.centre, True, 1.0)
+            return self._add_reference(k, bgr, 1.0)
+        pair = self.matcher.add(gray, self._box_at(self.centre) if self.centre else None)
+        if self.lost_reason:
+            return self._search(k, bgr, gray, image_for_tracker)
+        result = self.tracker.update(image_for_tracker, pair.matrix)
+        if result.centre is None:
+            self.lost_reason = f"{result.reason} at frame {k}"
+            self._fail_references(self.lost_reason)
+            self.writer.skip(k, self.lost_reason)
+            self.search.lost(self.centre, self.tracker.key_patch)
+            self.centre = None
+            return True
+        self.centre, score = result.centre, result.score
+        certain = not score < self.min_certain_score
+        if pair.matrix is None:
+            self._fail_references(f"no homography between frames {k - 1} and {k}: {pair.reason}")
+            self.segment = _Segment()
+            self.segment.add(k, self.centre, certain, score)
         else:
-            pair = self.matcher.add(gray, self._box_at(self.centre) if self.centre else None)
-            if self.lost_reason:
-                found = self.tracker.reacquire(image_for_tracker)
-                if found.centre is None:
-                    self.writer.skip(k, self.lost_reason)
-                    return True
-                self.lost_reason, self.centre, score = "", found.centre, found.score
-                return self._add_reference(k, bgr, score)
-            if pair.matrix is None:
-                self._fail_references(f"no homography between frames {k - 1} and {k}: {pair.reason}")
-            result = self.tracker.update(image_for_tracker, pair.matrix)
-            if result.centre is None:
-                self.lost_reason = f"{result.reason} at frame {k}"
-                self._fail_references(self.lost_reason)
-                self.writer.skip(k, self.lost_reason)
-                self.centre = None
-                return True
-            self.centre, score = result.centre, result.score
-            if pair.matrix is not None:
-                self._advance_references(k, pair, score, certain=not score < self.min_certain_score)
+            self.segment.add(k, self.centre, certain, score, pair)
+            if certain:
+                self._advance_references(k, score)
         return self._add_reference(k, bgr, score)
+
+    def _search(self, k: int, bgr, gray, image_for_tracker) -> bool:
+        """Frame ``k`` while the navigator is lost: search; resume where found with confidence."""
+        step = self.search.step(gray)
+        if step.centre is None:
+            self.writer.skip(k, self.lost_reason)
+            return True
+        self.lost_reason = ""
+        self.centre = self.tracker.restart(image_for_tracker, self._box_at(step.centre))
+        self.segment = _Segment()
+        self.segment.add(k, self.centre, True, step.score)
+        return self._add_reference(k, bgr, step.score)
 
     def _add_reference(self, k: int, bgr: np.ndarray, score: float) -> bool:
         """Frame ``k`` (navigator at ``self.centre``) waits for its pair frame, or is skipped;
@@ -205,21 +262,28 @@ class _Labeller:
         elif image is None:
             self.writer.skip(k, reason)
         else:
-            self.references.append(_Reference(k, self.centre, image, score))
+            first, need = k, self.rules.min_motion_px
+            half = self.rules.min_motion_px / 2
+            for e in range(k - 1, k - self.config.max_pair_frames, -1):
+                point = self.segment.points.get(e)
+                if point is None:
+                    break
+                if point.certain and math.dist(self.segment.warped(e, k), self.centre) >= half:
+                    first, need = e, half
+                    break
+            self.references.append(_Reference(k, self.centre, image, score, first, need))
+        oldest = min((r.first_frame for r in self.references), default=k)
+        self.segment.forget_before(min(oldest, k - self.config.max_pair_frames))
         return True
 
-    def _advance_references(self, k: int, pair, score: float, certain: bool):
-        """Chain frame ``k`` onto the waiting references; label those it is far enough from.
+    def _advance_references(self, k: int, score: float):
+        """Label the waiting references that certain frame ``k`` is far enough from.
         A frame whose navigator position is uncertain is never a pair frame."""
         waiting = []
         for ref in self.references:
-            ref.chain = ref.chain @ pair.matrix
-            ref.matches = min(ref.matches, pair.matches)
-            ref.inliers = min(ref.inliers, pair.inliers)
-            ref.reprojection_px = max(ref.reprojection_px, pair.reprojection_px)
-            warped = apply_homography(ref.chain, self.centre)
-            if certain and math.dist(ref.centre, warped) >= self.rules.min_motion_px:
-                self._label(ref, k, warped, score)
+            warped = self.segment.warped(k, ref.frame)
+            if math.dist(ref.centre, warped) >= ref.need_px:
+                self._label(ref, k, score)
             elif k - ref.frame >= self.config.max_pair_frames:
                 self.writer.skip(ref.frame, f"navigator moved less than {self.rules.min_motion_px:.1f} px "
                                             f"in {self.config.max_pair_frames} frames")
@@ -227,11 +291,17 @@ class _Labeller:
                 waiting.append(ref)
         self.references = waiting
 
-    def _label(self, ref: _Reference, k: int, warped, score: float):
-        direction, translation = label_from_centres(ref.centre, warped, self.width, self.height, self.box_h)
+    def _label(self, ref: _Reference, k: int, score: float):
+        points = [self.segment.points[f] for f in range(ref.first_frame, k + 1)]
+        used = [p for p in points if p.certain]
+        times = [p.frame - ref.frame for p in used]
+        centres = [self.segment.warped(p.frame, ref.frame) for p in used]
+        tangent = tangent_from_track(times, centres)
+        direction, translation = label_from_tangent(ref.centre, tangent, self.width, self.height, self.box_h)
+        pairs = points[1:]
         row = {"frame": ref.frame, "direction": direction, "translation": translation,
-               "road_width_frac": self.road_widths.get(ref.frame), "matches": ref.matches,
-               "inliers": ref.inliers, "reprojection_px": ref.reprojection_px,
+               "road_width_frac": self.road_widths.get(ref.frame), "matches": min(p.matches for p in pairs),
+               "inliers": min(p.inliers for p in pairs), "reprojection_px": max(p.reprojection_px for p in pairs),
                "tracker_score": min(ref.score, score), "pair_frame": k}
         self.rows.append(row)
         self.writer.add_label(row, ref.image)

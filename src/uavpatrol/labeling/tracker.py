@@ -17,6 +17,7 @@ Centres are ``(u, v)`` pixels in OpenCV's convention (pixel centres at integers)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -66,7 +67,13 @@ class PatchTrackerConfig:
     blur can take a sharp patch's correlation down to 0.3; the small search window around
     the prediction keeps such matches safe); ``refresh_score``: below this correlation the
     key patch is re-taken from the current frame, unless the correlation is below
-    ``keep_score`` (a blurred or washed-out frame must not become the key)."""
+    ``keep_score`` (a blurred or washed-out frame must not become the key);
+    ``blur_lengths_px``: motion-blur lengths [px] of the blurred keys tried when the sharp
+    key matches below ``refresh_score`` (:func:`blur_bank`; empty: none). A blurred key that
+    matches better than the sharp one by ``blur_margin`` marks the frame as blurred: its
+    position comes from that match, and the key is not re-taken from it.
+    ``max_uncertain_frames``: after this many frames in a row below ``keep_score`` the
+    navigator counts as lost (a weak peak on the ground where they were is not them)."""
 
     search_radius_px: float = 12.0
     predicted_radius_px: float = 6.0
@@ -74,6 +81,9 @@ class PatchTrackerConfig:
     min_score: float = 0.25
     keep_score: float = 0.75
     refresh_score: float = 0.9
+    blur_lengths_px: tuple[float, ...] = (4.0, 8.0, 12.0, 16.0)
+    blur_margin: float = 0.02
+    max_uncertain_frames: int = 10
 
     def __post_init__(self):
         if not self.search_radius_px >= 1:
@@ -81,6 +91,27 @@ class PatchTrackerConfig:
         if not -1.0 < self.min_score <= self.keep_score <= self.refresh_score <= 1.0:
             raise ValueError("need -1 < min_score <= keep_score <= refresh_score <= 1, got "
                              f"{self.min_score}, {self.keep_score}, {self.refresh_score}")
+
+
+BLUR_ANGLES_DEG = (0.0, 45.0, 90.0, 135.0)
+"""Directions of the blurred keys (a line kernel is symmetric, so 0-180 deg covers all)."""
+
+
+def blur_bank(lengths_px) -> list[np.ndarray]:
+    """Normalised line kernels of each length [px] along each of :data:`BLUR_ANGLES_DEG`.
+    A symmetric kernel blurs a patch without moving its centre, so a blurred frame matched
+    with the equally blurred key gives the navigator's centre unbiased."""
+    kernels = []
+    for length in lengths_px:
+        size = max(3, int(math.ceil(length)) | 1)
+        c = (size - 1) / 2.0
+        for angle in BLUR_ANGLES_DEG:
+            kernel = np.zeros((size, size), np.float32)
+            dx, dy = 0.5 * length * math.cos(math.radians(angle)), 0.5 * length * math.sin(math.radians(angle))
+            cv2.line(kernel, (round((c - dx) * 16), round((c - dy) * 16)), (round((c + dx) * 16), round((c + dy) * 16)),
+                     1.0, 1, cv2.LINE_AA, 4)
+            kernels.append(kernel / kernel.sum())
+    return kernels
 
 
 _ECC_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 1e-3)
@@ -109,6 +140,8 @@ class PatchTracker:
         self._centre = box_centre(box)
         self._template = cv2.getRectSubPix(gray, self._size, self._centre)
         self._sharpness = _sharpness(self._template)
+        self._blurred_keys = None
+        self._uncertain = 0
         self._velocity = np.zeros(2)
         return self._centre
 
@@ -131,58 +164,69 @@ class PatchTracker:
         window = cv2.getRectSubPix(gray, window_size, (float(origin[0]), float(origin[1])))
         response = cv2.matchTemplate(window, self._template, cv2.TM_CCOEFF_NORMED)
         _, score, _, (px, py) = cv2.minMaxLoc(response)
+        template = self._template
+        if not score >= self.config.refresh_score and self.config.blur_lengths_px:
+            blurred = self._blurred_match(window)
+            if blurred[0] > score + self.config.blur_margin:
+                score, px, py, template = blurred
+                response = cv2.matchTemplate(window, template, cv2.TM_CCOEFF_NORMED)
         if not np.isfinite(score) or score < self.config.min_score:
             return TrackResult(None, float(score if np.isfinite(score) else 0.0),
                                f"navigator lost (correlation {score:.2f} < {self.config.min_score})")
-        tx, ty, score = self._refine(window, response, px, py, score)
+        tx, ty, score = self._refine(window, response, px, py, score, template)
         centre = (origin[0] + tx - radius, origin[1] + ty - radius)
         jump = float(np.hypot(centre[0] - predicted[0], centre[1] - predicted[1]))
         if score < self.config.keep_score and jump > self.config.max_uncertain_jump_px:
             centre = (float(predicted[0]), float(predicted[1]))
         if not _inside(centre, tw / 2, th / 2, width, height):
             return TrackResult(None, float(score), "navigator left the frame")
+        self._uncertain = self._uncertain + 1 if score < self.config.keep_score else 0
+        if self._uncertain > self.config.max_uncertain_frames:
+            return TrackResult(None, float(score), f"navigator lost (correlation below {self.config.keep_score} "
+                                                   f"for {self._uncertain} frames)")
         if previous_from_current is not None:
             moved = apply_homography(previous_from_current, centre) - np.asarray(self._centre)
         else:
             moved = np.asarray(centre) - np.asarray(self._centre)
         self._velocity = moved
         self._centre = (float(centre[0]), float(centre[1]))
-        if score < self.config.refresh_score:
+        if score < self.config.refresh_score and template is self._template:
             patch = cv2.getRectSubPix(gray, self._size, self._centre)
             sharpness = _sharpness(patch)
             if score >= self.config.keep_score or (sharpness >= self._sharpness
                                                     and jump <= self.config.max_uncertain_jump_px / 2):
-                self._template, self._sharpness = patch, sharpness
+                self._template, self._sharpness, self._blurred_keys = patch, sharpness, None
         return TrackResult(self._centre, float(score))
 
-    def reacquire(self, gray: np.ndarray) -> TrackResult:
-        """Look for a lost navigator with the last key patch in a wide window (4 box sizes,
-        at least 48 px) around its last position; accept only a confident match
-        (``keep_score``). The camera keeps following the navigator, so after a black or
-        featureless stretch it is usually near where it was."""
-        height, width = gray.shape[:2]
-        tw, th = self._size
-        radius = max(48, 4 * max(tw, th))
-        window_size = (tw + 2 * radius, th + 2 * radius)
-        origin = np.round(self._centre).astype(int)
-        window = cv2.getRectSubPix(gray, window_size, (float(origin[0]), float(origin[1])))
-        response = cv2.matchTemplate(window, self._template, cv2.TM_CCOEFF_NORMED)
-        _, score, _, (px, py) = cv2.minMaxLoc(response)
-        if not np.isfinite(score) or score < self.config.keep_score:
-            return TrackResult(None, float(score) if np.isfinite(score) else 0.0, "navigator not found again")
-        tx, ty, score = self._refine(window, response, px, py, score)
-        centre = (float(origin[0] + tx - radius), float(origin[1] + ty - radius))
-        if not _inside(centre, tw / 2, th / 2, width, height):
-            return TrackResult(None, float(score), "navigator not found again")
-        self._centre, self._velocity = centre, np.zeros(2)
-        return TrackResult(centre, float(score))
+    def restart(self, gray: np.ndarray, box) -> tuple[float, float]:
+        """Resume at ``box`` after the navigator was found again: a new key patch from this frame."""
+        return self.start(gray, box)
 
-    def _refine(self, window, response, px: int, py: int, score: float) -> tuple[float, float, float]:
-        """Sub-pixel position of the template's top-left corner in ``window`` and its correlation;
+    @property
+    def key_patch(self) -> np.ndarray | None:
+        """The key patch the navigator is matched against (uint8, box-sized)."""
+        return self._template
+
+    def _blurred_match(self, window):
+        """The best match of the key blurred by each kernel of :func:`blur_bank`:
+        ``(score, px, py, template)``; a motion-blurred frame matches its own blur."""
+        if self._blurred_keys is None:
+            self._blurred_keys = [cv2.filter2D(self._template, -1, kernel, borderType=cv2.BORDER_REPLICATE)
+                                  for kernel in blur_bank(self.config.blur_lengths_px)]
+        best = (-1.0, 0, 0, None)
+        for template in self._blurred_keys:
+            response = cv2.matchTemplate(window, template, cv2.TM_CCOEFF_NORMED)
+            _, score, _, (px, py) = cv2.minMaxLoc(response)
+            if np.isfinite(score) and score > best[0]:
+                best = (float(score), px, py, template)
+        return best
+
+    def _refine(self, window, response, px: int, py: int, score: float, template) -> tuple[float, float, float]:
+        """Sub-pixel position of ``template``'s top-left corner in ``window`` and its correlation;
         the parabola through the peak where ECC does not converge near it."""
         warp = np.array([[1, 0, px], [0, 1, py]], np.float32)
         try:
-            correlation, warp = cv2.findTransformECC(self._template, window, warp, cv2.MOTION_TRANSLATION,
+            correlation, warp = cv2.findTransformECC(template, window, warp, cv2.MOTION_TRANSLATION,
                                                      _ECC_CRITERIA, None, 1)
             tx, ty = float(warp[0, 2]), float(warp[1, 2])
             if abs(tx - px) <= 1.0 and abs(ty - py) <= 1.0:
@@ -208,9 +252,11 @@ class CsrtTracker:
         self._tracker.init(bgr, (x, y, w, h))
         return box_centre((x, y, w, h))
 
-    def reacquire(self, bgr: np.ndarray) -> TrackResult:
-        """The paper's tool stops at a lost navigator; so does this tracker."""
-        return TrackResult(None, float("nan"), "navigator not found again")
+    def restart(self, bgr: np.ndarray, box) -> tuple[float, float]:
+        """Resume at ``box`` after the navigator was found again: a new CSRT model."""
+        return self.start(bgr, box)
+
+    key_patch = None
 
     def update(self, bgr: np.ndarray, previous_from_current=None) -> TrackResult:
         """Track in ``bgr``; CSRT predicts on its own, so the homography is not used."""

@@ -19,6 +19,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import cv2
 import numpy as np
 from tqdm import tqdm
 
@@ -26,7 +27,7 @@ import uavpatrol
 from uavpatrol.fileio import atomic_output_dir, atomic_write_json, atomic_write_text
 from uavpatrol.geometry.camera import CameraIntrinsics
 from uavpatrol.sim.navigator import LEAD_TARGETS, Navigator, NavigatorConfig, legs_from_nodes
-from uavpatrol.sim.photometric import Photometric, PhotometricConfig
+from uavpatrol.sim.photometric import Photometric, PhotometricConfig, motion_blur_kernel
 from uavpatrol.sim.render import render_frame
 from uavpatrol.sim.tracking_drone import TrackerConfig, TrackingDrone
 from uavpatrol.sim.truth import FrameTruth, frame_truth
@@ -40,6 +41,46 @@ TRUTH_COLUMNS = [
     "drone_yaw_rad", "road_heading_rad", "road_offset_m",
 ]
 """truth.csv's columns. Pixels for navigator_*/box_*, metres for *_m, radians for *_rad."""
+
+
+FAULT_KINDS = ("blur", "exit")
+EXIT_RAMP_S = 0.25
+"""Time [s] the camera takes to swing away from the navigator, and back, in an exit fault."""
+
+
+@dataclass(frozen=True)
+class FootageFault:
+    """A stretch of footage from ``start_s`` for ``duration_s`` [s] where filming goes wrong:
+    ``"blur"``: every frame motion-blurred by ``strength`` px (at 1920 px width) at 45 deg;
+    ``"exit"``: the camera swings ``strength`` frame widths to its right (in
+    :data:`EXIT_RAMP_S`), so that the navigator leaves the frame, and back. The truth stays
+    exact (it is computed from the swung camera)."""
+
+    kind: str
+    start_s: float
+    duration_s: float
+    strength: float
+
+    def __post_init__(self):
+        if self.kind not in FAULT_KINDS:
+            raise ValueError(f"fault kind must be one of {FAULT_KINDS}, got {self.kind!r}")
+        if not (self.start_s >= 0 and self.duration_s > 0 and self.strength > 0):
+            raise ValueError("a fault needs start_s >= 0, duration_s > 0 and strength > 0")
+
+    def weight(self, time_s: float) -> float:
+        """How far the fault is on at ``time_s``: 0..1 (an exit ramps, a blur switches)."""
+        into, left = time_s - self.start_s, self.start_s + self.duration_s - time_s
+        if into < 0 or left < 0:
+            return 0.0
+        if self.kind == "blur":
+            return 1.0
+        return float(min(1.0, into / EXIT_RAMP_S, left / EXIT_RAMP_S))
+
+
+def _swung(pose, fault: FootageFault, time_s: float, ground_width_m: float):
+    shift = fault.weight(time_s) * fault.strength * ground_width_m
+    return dataclasses.replace(pose, x_m=pose.x_m + shift * math.sin(pose.yaw_rad),
+                               y_m=pose.y_m - shift * math.cos(pose.yaw_rad))
 
 
 @dataclass(frozen=True)
@@ -66,6 +107,8 @@ class ObservationConfig:
     """x264 preset: superfast costs ~40 % less CPU than veryfast for ~10 % larger files."""
     encoder_threads: int = 2
     """A fixed x264 thread count keeps the encoded video reproducible."""
+    faults: tuple[FootageFault, ...] = ()
+    """Stretches of blurred footage or of the navigator out of view (:class:`FootageFault`)."""
 
     def __post_init__(self):
         if self.frames <= 0:
@@ -97,16 +140,30 @@ def footage(world, config: ObservationConfig) -> Iterator[tuple[np.ndarray, Fram
     effects = None
     if config.photometric.enabled:
         effects = Photometric(config.photometric, camera_rng, intrinsics.width_px, intrinsics.height_px)
+    ground_width_m = 2.0 * config.tracker.altitude_m * math.tan(math.radians(config.hfov_deg) / 2.0)
+
+    def filmed(pose, index):
+        for fault in config.faults:
+            if fault.kind == "exit":
+                pose = _swung(pose, fault, index * dt, ground_width_m)
+        return pose
+
     pose, walker = drone.pose, navigator.state
     for index in range(config.frames):
         if index + 1 < config.frames:
             next_walker = navigator.step(dt)
             next_pose = drone.step(next_walker, dt)
-            truth = frame_truth(intrinsics, world.roads, index, index * dt, pose, walker, next_pose, next_walker)
+            truth = frame_truth(intrinsics, world.roads, index, index * dt, filmed(pose, index), walker,
+                                filmed(next_pose, index + 1), next_walker)
         else:
             next_pose = next_walker = None
-            truth = frame_truth(intrinsics, world.roads, index, index * dt, pose, walker)
-        yield render_frame(world, intrinsics, pose, walker, effects, dt), truth
+            truth = frame_truth(intrinsics, world.roads, index, index * dt, filmed(pose, index), walker)
+        frame = render_frame(world, intrinsics, filmed(pose, index), walker, effects, dt)
+        for fault in config.faults:
+            if fault.kind == "blur" and fault.weight(index * dt):
+                frame = cv2.filter2D(frame, -1, motion_blur_kernel(fault.strength * config.width_px / 1920.0,
+                                                                   math.pi / 4))
+        yield frame, truth
         pose, walker = next_pose, next_walker
 
 
@@ -150,6 +207,7 @@ def observation_meta(world, config: ObservationConfig) -> dict:
         "tracker": dataclasses.asdict(config.tracker),
         "navigator": dataclasses.asdict(config.navigator),
         "photometric": dataclasses.asdict(config.photometric),
+        "faults": [dataclasses.asdict(f) for f in config.faults],
         "video": {"file": "video.mp4", "codec": "h264", "crf": config.crf, "preset": config.preset},
         "truth_columns": TRUTH_COLUMNS,
     }
