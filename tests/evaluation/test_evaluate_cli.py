@@ -15,7 +15,7 @@ from uavpatrol.evaluation.overlay import YELLOW, fan_geometry, point_along
 from uavpatrol.models.predictor import Predictor
 from uavpatrol.models import registry
 from uavpatrol.models.onnx_export import export_onnx
-from uavpatrol.training.checkpoint import save_checkpoint
+from uavpatrol.models.checkpoint import save_checkpoint
 
 N_VIEWS = 10
 
@@ -69,8 +69,8 @@ def test_evaluate_writes_the_report(workspace, capsys):
                  "--overlays", "3", "--batch-size", "4", "--no-progress"])
     assert code == 0
     printed = capsys.readouterr().out
-    assert "| Metric | Random (10 seeds) | TrailNet | DroNet | UAVPatrolNet (run_a) | UAVPatrolNet (run_b) |" \
-        " ResNet-6 (Fig. 4) |" in printed
+    assert "| Metric | Random (10 seeds) | Straight, centred | TrailNet | DroNet | UAVPatrolNet (run_a) |" \
+        " UAVPatrolNet (run_b) | ResNet-6 (Fig. 4) |" in printed
     report = json.loads((out / "metrics.json").read_text())
     assert report["counts"] == {"samples": 10, "direction_labels": 9, "translation_labels": 10, "wide": 4, "narrow": 5}
     models = {m["name"]: m for m in report["models"]}

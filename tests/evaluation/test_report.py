@@ -23,7 +23,8 @@ def scored_models():
 def test_report_schema_and_order():
     models, labels = scored_models()
     report = build_report(models, labels, ["data/test"])
-    assert set(report) == {"schema", "test_sets", "counts", "protocol", "models", "random", "fig4", "paper"}
+    assert set(report) == {"schema", "test_sets", "counts", "protocol", "models", "random", "constant", "fig4",
+                           "paper"}
     assert report["counts"] == {"samples": 4, "direction_labels": 3, "translation_labels": 4, "wide": 2, "narrow": 1}
     assert [m["name"] for m in report["models"]] == ["DroNet", "UAVPatrolNet"]  # the paper's column order
     dronet, patrol = report["models"]
@@ -40,16 +41,27 @@ def test_report_schema_and_order():
     json.dumps(report, allow_nan=False)  # NaN-free, plain JSON
 
 
+def test_constant_answer_is_scored_like_a_model():
+    models, labels = scored_models()
+    constant = build_report(models, labels, ["data/test"])["constant"]
+    assert constant["name"] == "Straight, centred"
+    # D errors 0, 0.5, 0.2 -> 1 of 3 within 1/6; T errors 0.1, 0.3, 0, 0.5 -> 2 of 4 under 0.2
+    assert constant["table"]["acc_d"] == pytest.approx(1 / 3)
+    assert constant["table"]["acc_t"] == pytest.approx(0.5)
+    assert constant["table"]["rmse_t"] == pytest.approx(math.sqrt(0.35 / 4))
+    assert constant["width_split"]["wide"]["n_t"] == 2
+
+
 def test_markdown_tables():
     models, labels = scored_models()
     text = render_markdown(build_report(models, labels, ["data/test"]))
     lines = text.splitlines()
     header = next(line for line in lines if line.startswith("| Metric | Random (10 seeds)"))
-    assert header == "| Metric | Random (10 seeds) | DroNet | UAVPatrolNet |"
+    assert header == "| Metric | Random (10 seeds) | Straight, centred | DroNet | UAVPatrolNet |"
     rmse_t = next(line for line in lines if line.startswith("| RMSE of T |") and "±" in line)
-    assert rmse_t.endswith("| - | 0.175 |")
+    assert rmse_t.endswith(f"| {math.sqrt(0.35 / 4):.3f} | - | 0.175 |")
     acc_d = next(line for line in lines if line.startswith("| D Acc. |") and "±" in line)
-    assert acc_d.endswith("| 100.0 % | 66.7 % |")
+    assert acc_d.endswith("| 33.3 % | 100.0 % | 66.7 % |")
     assert "| Metric | Random | TrailNet | DroNet | UAVPatrolNet |" in lines
     assert "| D Acc. | 29.5 ± 2.0 % | 76.7 % | 69.4 % | 78.8 % |" in lines
     wide = next(line for line in lines if line.startswith("| UAVPatrolNet | 0.100 |"))

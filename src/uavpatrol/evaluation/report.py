@@ -86,10 +86,20 @@ def column_order(models: list[ScoredModel]) -> list[ScoredModel]:
     return sorted(models, key=lambda m: (rank.get(m.model_type, len(MODEL_ORDER)), m.name))
 
 
+CONSTANT_NAME = "Straight, centred"
+"""The constant answer: one candidate straight ahead (D = 0) and translation 0, on every sample."""
+
+
+def constant_outputs(n_samples: int) -> ModelOutputs:
+    """The constant answer's outputs on ``n_samples`` samples."""
+    return ModelOutputs(tuple(np.zeros(1) for _ in range(n_samples)), np.zeros(n_samples))
+
+
 def build_report(models: list[ScoredModel], labels: Labels, test_sets: list[str], seeds=RANDOM_SEEDS) -> dict:
     """The metrics.json dict (see the module docstring) for ``models`` scored on ``labels``."""
     masks = width_masks(labels)
     random = random_baseline(labels, seeds)
+    constant = constant_outputs(len(labels))
     report = {
         "schema": SCHEMA,
         "test_sets": list(test_sets),
@@ -112,6 +122,8 @@ def build_report(models: list[ScoredModel], labels: Labels, test_sets: list[str]
             for m in column_order(models)
         ],
         "random": random,
+        "constant": {"name": CONSTANT_NAME, "table": table_row(constant, labels),
+                     "width_split": width_split(constant, labels)},
         "fig4": fig4_comparison(models, labels),
         "paper": {"table_i": PAPER_TABLE_I, "width_split": PAPER_WIDTH_SPLIT, "test_images": 643},
     }
@@ -163,11 +175,13 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
 
 def table_i_lines(report: dict) -> list[str]:
     """Table I of this test set as markdown lines: one row per metric, one column per model."""
-    header = ["Metric", f"Random ({len(report['random']['seeds'])} seeds)"] + [m["name"] for m in report["models"]]
+    header = (["Metric", f"Random ({len(report['random']['seeds'])} seeds)", report["constant"]["name"]]
+              + [m["name"] for m in report["models"]])
     rows = []
     for key in TABLE_KEYS:
         percent = key.startswith("acc")
-        rows.append([ROW_TITLES[key], _mean_sd(report["random"]["table"][key], percent)]
+        rows.append([ROW_TITLES[key], _mean_sd(report["random"]["table"][key], percent),
+                     _number(report["constant"]["table"][key], percent)]
                     + [_number(m["table"][key], percent) for m in report["models"]])
     return _table(header, rows)
 
@@ -194,7 +208,7 @@ def width_split_lines(report: dict) -> list[str]:
               f"RMSE D narrow (n={counts['narrow']})", "RMSE T narrow"]
     split = report["random"]["width_split"]
     rows = [["Random"] + [_mean_sd(split[p][k], False) for p in ("wide", "narrow") for k in ("rmse_d", "rmse_t")]]
-    for m in report["models"]:
+    for m in [report["constant"], *report["models"]]:
         rows.append([m["name"]] + [_number(m["width_split"][p][k], False)
                                    for p in ("wide", "narrow") for k in ("rmse_d", "rmse_t")])
     for model_type, paper in PAPER_WIDTH_SPLIT.items():
@@ -238,6 +252,8 @@ def render_markdown(report: dict) -> str:
         f"- Random: one direction and one translation drawn uniformly from [-1, 1] per sample, seeds "
         f"{p['random_seeds'][0]}..{p['random_seeds'][-1]}; mean ± sample SD over the seeds. Its numbers depend "
         "on the label distribution of the test set, so they differ from the paper's.",
+        f"- {CONSTANT_NAME}: the constant answer, one candidate straight ahead and translation 0 on every "
+        "sample; a model that does not beat it has learned nothing about the roads of this test set.",
         "- The paper's random SD of D (0.46) exceeds its RMSE (0.41), impossible for the SD of a signed "
         "error, so the paper's SD definition differs from ours.",
         "",

@@ -50,6 +50,13 @@ class OrthophotoGround:
         return {"path": str(self.path), "size_px": [w, h], "gsd_m": round(self.gsd_m, 5),
                 "corners_m": np.round(corners[:, :2], 3).tolist()}
 
+    def covers(self, points_m) -> bool:
+        """Whether every ground point ``(N, 2)`` [m] lies on the image (inside its outer pixel edges)."""
+        pts = np.column_stack([np.asarray(points_m, float).reshape(-1, 2), np.ones(len(points_m))])
+        px = pts @ np.linalg.inv(self.ground_from_pixel).T
+        h, w = self.image.shape[:2]
+        return bool(np.all((px[:, 0] >= -0.5) & (px[:, 0] <= w - 0.5) & (px[:, 1] >= -0.5) & (px[:, 1] <= h - 0.5)))
+
     def render(self, image_from_ground: np.ndarray, width_px: int, height_px: int) -> np.ndarray:
         """The orthophoto seen through ``image_from_ground`` (3x3): (H, W, 3) uint8 BGR."""
         gsd = view_gsd_m(image_from_ground, width_px, height_px)
@@ -149,7 +156,8 @@ def _geotiff(path: Path, origin: tuple[float, float]) -> OrthophotoGround:
         raise UserError(f"orthophoto {path} has a non-positive pixel scale ({sx}, {sy}); fix its georeference")
     bgr = _to_bgr(image, path)
     h, w = bgr.shape[:2]
-    corner = 0.0 if keys.get(GEOKEY_RASTER_TYPE, 1) == 1 else 0.5  # PixelIsArea: tiepoint at the pixel corner
+    # raster coordinates of a pixel centre: (c + 0.5, r + 0.5) for PixelIsArea (1, the default), (c, r) for PixelIsPoint
+    corner = 0.5 if keys.get(GEOKEY_RASTER_TYPE, 1) == 1 else 0.0
     cols, rows = np.meshgrid(np.linspace(0, w - 1, 5), np.linspace(0, h - 1, 5))
     cols, rows = cols.ravel(), rows.ravel()
     mx = x0 + (cols + corner - i0) * sx

@@ -1,0 +1,85 @@
+"""``uavpatrol test-views`` and ``uavpatrol branch-recall``: test views from world geometry, and branch recall."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(subparsers) -> None:
+    views = subparsers.add_parser(
+        "test-views", help="labelled test views from world geometry: real imagery (Longmont) or junction walks",
+        description="Walk the navigator over worlds, film it from 40-100 m at 0-30 deg pitch and write one "
+                    "dataset folder per world (labels.csv from the exact geometry, images/), which "
+                    "`uavpatrol evaluate` and `uavpatrol branch-recall` read. --longmont makes worlds of the "
+                    "dgsamples WorldView chips of Longmont (evaluation only: never train on them); --worlds "
+                    "makes procedural worlds (seeds >= 1000 are held out).",
+    )
+    source = views.add_mutually_exclusive_group(required=True)
+    source.add_argument("--longmont", metavar="DGSAMPLES_DIR",
+                        help="the unpacked dgsamples package (folder holding wv2_longmont_1k), or 'installed'")
+    source.add_argument("--worlds", metavar="SEEDS", help="procedural world seeds, e.g. 1000-1019")
+    views.add_argument("--out", required=True, type=Path, metavar="ROOT", help="one folder per world under ROOT")
+    views.add_argument("--walks", type=int, default=15, help="walks per world (default 15)")
+    views.add_argument("--views-per-walk", type=int, default=10, help="views per walk, 1 s apart (default 10)")
+    views.add_argument("--junction-share", type=float, default=None,
+                       help="share of walks started 2-25 m before a junction (default 0.5 for --longmont, "
+                            "1 for --worlds)")
+    views.add_argument("--seed", type=int, default=0,
+                       help="seed of the walks and camera draws; world k of the list uses SEED + k (default 0)")
+    views.add_argument("--no-progress", action="store_true", help="no progress bar")
+    views.set_defaults(handler=run_views)
+
+    recall = subparsers.add_parser(
+        "branch-recall", help="share of frames before a junction in which every visible branch has a candidate",
+        description="Run every model over folders of `uavpatrol test-views` and report branch recall at 3- "
+                    "and 4-way junctions: frames 0-20 m before a junction in which every branch visible in "
+                    "the view has a candidate within 15 deg at the controller's threshold.",
+    )
+    recall.add_argument("--data", nargs="+", required=True, metavar="FOLDER", help="folders of `test-views`")
+    recall.add_argument("--models", nargs="+", required=True, metavar="RUN_OR_FILE",
+                        help="RUN folders, .pt checkpoints or .onnx exports")
+    recall.add_argument("--threshold", type=float, default=None,
+                        help="candidate threshold (default: the controller's, 0.3)")
+    recall.add_argument("--out", type=Path, default=None, metavar="JSON", help="also write the report here")
+    recall.add_argument("--no-progress", action="store_true", help="no progress bar")
+    recall.set_defaults(handler=run_recall)
+
+
+def run_views(args: argparse.Namespace) -> int:
+    from uavpatrol.evaluation.real_imagery import longmont_world, prepare_longmont_grounds
+    from uavpatrol.evaluation.views import ViewsConfig, write_views
+    from uavpatrol.sim.world import procedural_world
+    from uavpatrol.workflow.recordings import parse_seed_ranges
+
+    if args.longmont is not None:
+        share = 0.5 if args.junction_share is None else args.junction_share
+        grounds = prepare_longmont_grounds(None if args.longmont == "installed" else args.longmont,
+                                           args.out / ".grounds")
+        worlds = [(name, lambda path=path: longmont_world(path), False) for name, path in grounds.items()]
+    else:
+        share = 1.0 if args.junction_share is None else args.junction_share
+        worlds = [(f"world-{seed}", lambda seed=seed: procedural_world(seed), True)
+                  for seed in parse_seed_ranges(args.worlds)]
+    total = 0
+    for index, (name, make, effects) in enumerate(worlds):
+        config = ViewsConfig(walks=args.walks, views_per_walk=args.views_per_walk, junction_share=share,
+                             camera_effects=effects, seed=args.seed + index)
+        count = write_views(make(), config, args.out / name, progress=not args.no_progress)
+        print(f"{args.out / name}: {count} views")
+        total += count
+    print(f"{total} views; evaluate them with `uavpatrol evaluate --data {args.out}/*/ --models ...` "
+          f"and `uavpatrol branch-recall --data ... --models ...`")
+    return 0
+
+
+def run_recall(args: argparse.Namespace) -> int:
+    from uavpatrol.evaluation.branch_runner import branch_recall_report, recall_lines
+    from uavpatrol.fileio import atomic_write_json
+
+    report = branch_recall_report(args.data, args.models, args.threshold, progress=not args.no_progress)
+    print("\n".join(recall_lines(report)))
+    if args.out is not None:
+        atomic_write_json(args.out, report)
+        print(f"\nreport written to {args.out}")
+    return 0

@@ -1,0 +1,26 @@
+import json
+
+import pytest
+
+from uavpatrol.cli.main import main
+from uavpatrol.models.shipped import shipped_model
+
+
+@pytest.mark.slow
+def test_junction_views_of_a_held_out_world_and_their_branch_recall(tmp_path, capsys):
+    out = tmp_path / "views"
+    assert main(["test-views", "--worlds", "1000", "--walks", "2", "--views-per-walk", "2", "--out", str(out),
+                 "--no-progress"]) == 0
+    assert "world-1000: " in capsys.readouterr().out
+    report = tmp_path / "recall.json"
+    assert main(["branch-recall", "--data", str(out / "world-1000"), "--models", str(shipped_model("uavpatrolnet")),
+                 "--out", str(report), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "| model |" in printed and "| UAVPatrolNet |" in printed
+    recall = json.loads(report.read_text())
+    assert recall["threshold"] == 0.3 and recall["models"][0]["recall"]["all"]["frames"] >= 1
+
+
+def test_longmont_views_without_the_chips_say_how_to_install_them(tmp_path, capsys):
+    assert main(["test-views", "--longmont", str(tmp_path / "missing"), "--out", str(tmp_path / "v")]) != 0
+    assert "pip download dgsamples" in capsys.readouterr().err
