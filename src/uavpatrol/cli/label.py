@@ -63,6 +63,9 @@ def register(subparsers) -> None:
     batch.add_argument("--ray", metavar="ADDRESS", nargs="?", const="", default=None,
                        help="run on a Ray cluster (ADDRESS, or empty for a local Ray); needs uavpatrol[cluster]")
     batch.add_argument("--frames", type=int, default=None, metavar="N", help="label at most N frames of each video")
+    batch.add_argument("--road-widths", default="truth.csv", metavar="NAME",
+                       help="road-width CSV (frame, road_width_frac) beside each video of a folder; {video} stands "
+                            "for the video's name without suffix (default truth.csv)")
     _add_method_options(batch)
     batch.set_defaults(handler=run_batch)
 
@@ -142,7 +145,8 @@ def run_eval(args) -> int:
 def run_batch(args) -> int:
     from uavpatrol.labeling.batch import run_batch as batch
 
-    summary = batch(args.input, args.out, _config(args), args.workers, args.ray, max_frames=args.frames)
+    summary = batch(args.input, args.out, _config(args), args.workers, args.ray, max_frames=args.frames,
+                    road_widths_name=args.road_widths)
     print(f"{summary['done']} labelled, {summary['skipped_finished']} already finished, "
           f"{summary['failed']} failed -> {args.out}/batch.json")
     return 1 if summary["failed"] else 0

@@ -6,6 +6,10 @@ label: a translation-only sample), ``translation`` (empty = no translation label
 direction-only sample, e.g. from the authors' Patrol Dataset), ``road_width_frac`` (may be empty),
 and quality columns that are ignored. Labels follow geometry.conventions.
 
+A folder whose ``meta.json`` says its labelling did not run to the end (``status``
+``interrupted`` or ``failed``) is refused unless asked for (``allow_unfinished``); frames
+listed in ``DIR/rejected.csv`` (column ``frame``, written by ``uavpatrol review``) are left out.
+
 Every view is read once, passed through :func:`uavpatrol.data.preprocess.resize_view`
 and kept as uint8 (100, 400, 3): ~120 kB a frame, so ten thousand frames take 1.2 GB.
 """
@@ -13,6 +17,7 @@ and kept as uint8 (100, 400, 3): ~120 kB a frame, so ten thousand frames take 1.
 from __future__ import annotations
 
 import csv
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +29,9 @@ from uavpatrol.data.preprocess import resize_view
 from uavpatrol.errors import UserError
 
 LABELS_FILE = "labels.csv"
+REJECTED_FILE = "rejected.csv"
+FINISHED_STATUSES = ("complete", "partial")
+"""``meta.json`` statuses of a labelling that read its video to the (possibly damaged) end."""
 REQUIRED_COLUMNS = ("frame", "image", "direction", "translation")
 HISTOGRAM_BINS = np.linspace(-1.0, 1.0, 21)
 
@@ -75,22 +83,54 @@ def read_image(path: Path, fix: str = f"restore it or drop its row from {LABELS_
     return image
 
 
-def load_recording(folder, frame_step: int = 1) -> Recording:
+def labelling_status(folder) -> str | None:
+    """``status`` of a labeled folder's ``meta.json``, or None without one (imported data)."""
+    meta = Path(folder) / "meta.json"
+    if not meta.is_file():
+        return None
+    try:
+        status = json.loads(meta.read_text()).get("status")
+    except (OSError, ValueError):
+        raise UserError(f"{meta} cannot be read as JSON; restore it or relabel {folder}") from None
+    return status if isinstance(status, str) else None
+
+
+def rejected_frames(folder) -> set[int]:
+    """Frames listed in ``folder/rejected.csv`` (none when the file is absent)."""
+    path = Path(folder) / REJECTED_FILE
+    if not path.is_file():
+        return set()
+    with open(path, newline="") as f:
+        try:
+            return {int(row["frame"]) for row in csv.DictReader(f)}
+        except (KeyError, ValueError):
+            raise UserError(f"{path} is not a list of frames (a 'frame' column of integers); "
+                            f"fix it in `uavpatrol review {folder}` or delete it") from None
+
+
+def load_recording(folder, frame_step: int = 1, allow_unfinished: bool = False) -> Recording:
     """Read one labeled folder, every ``frame_step``-th row (consecutive frames of a
-    recording are near-duplicates); UserError naming the file for any problem in it."""
+    recording are near-duplicates), without its rejected frames; UserError naming the
+    file for any problem in it, and for an unfinished labelling unless ``allow_unfinished``."""
     if frame_step < 1:
         raise UserError(f"frame step must be at least 1, got {frame_step}")
     folder = Path(folder)
     labels = folder / LABELS_FILE
     if not labels.is_file():
         raise UserError(f"{folder} has no {LABELS_FILE}; give folders written by the auto-labeler")
+    status = labelling_status(folder)
+    if status is not None and status not in FINISHED_STATUSES and not allow_unfinished:
+        raise UserError(f"{folder} was not labelled to the end (status {status!r} in its meta.json); label the "
+                        f"video again, or allow unfinished folders to train on its labels anyway")
     with open(labels, newline="") as f:
         reader = csv.DictReader(f)
         missing = [c for c in REQUIRED_COLUMNS if c not in (reader.fieldnames or [])]
         if missing:
             raise UserError(f"{labels} lacks column(s) {', '.join(missing)}; expected at least "
                             f"{', '.join(REQUIRED_COLUMNS)}")
-        rows = list(reader)[::frame_step]
+        rejected = rejected_frames(folder)
+        rows = [row for row in reader if not (row["frame"].strip().isdigit() and int(row["frame"]) in rejected)]
+        rows = rows[::frame_step]
     if not rows:
         raise EmptyRecording(f"{labels} has no rows; label some frames first", folder)
     frames, views, direction, translation, width = [], [], [], [], []
@@ -120,12 +160,14 @@ class EmptyRecording(UserError):
         self.folder = folder
 
 
-def load_recordings(folders, frame_step: int = 1, on_warning=None) -> list[Recording]:
+def load_recordings(folders, frame_step: int = 1, on_warning=None, allow_unfinished: bool = False) -> list[Recording]:
     """Read several folders; UserError for a repeated folder or none at all.
 
     A folder without labeled frames adds nothing, so it is left out and named through
     ``on_warning(text)`` rather than refusing the whole set (UserError if every folder is
     empty, or if ``on_warning`` is None: then nobody would learn that it was left out).
+    An unfinished labelling is refused, or with ``allow_unfinished`` read and named
+    through ``on_warning``.
     """
     folders = [Path(f) for f in folders]
     if not folders:
@@ -138,8 +180,11 @@ def load_recordings(folders, frame_step: int = 1, on_warning=None) -> list[Recor
         seen.add(key)
     recordings, empty = [], []
     for f in folders:
+        status = labelling_status(f) if allow_unfinished else None
+        if status is not None and status not in FINISHED_STATUSES and on_warning is not None:
+            on_warning(f"{f} was not labelled to the end (status {status!r}); its labels are used as asked")
         try:
-            recordings.append(load_recording(f, frame_step))
+            recordings.append(load_recording(f, frame_step, allow_unfinished))
         except EmptyRecording as error:
             if on_warning is None:
                 raise

@@ -18,8 +18,8 @@ must see the input and output paths (a shared file system).
 
 from __future__ import annotations
 
+import math
 import multiprocessing
-import shutil
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -29,7 +29,7 @@ from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_write_json
 from uavpatrol.labeling.pipeline import LabelConfig, label_video
 from uavpatrol.labeling.truth import first_box, road_widths
-from uavpatrol.labeling.writer import is_finished, read_table
+from uavpatrol.labeling.writer import is_finished, read_table, remove_stale_partials
 
 VIDEO_SUFFIXES = (".mp4", ".mov", ".avi", ".mkv", ".m4v")
 
@@ -46,13 +46,13 @@ class Job:
 
 
 def parse_box(text: str, where: str) -> tuple[float, float, float, float]:
-    """``X,Y,W,H`` -> four floats; UserError naming ``where`` otherwise."""
+    """``X,Y,W,H`` -> four finite floats; UserError naming ``where`` otherwise."""
     try:
         values = tuple(float(v) for v in text.replace(" ", "").split(","))
     except ValueError:
         values = ()
-    if len(values) != 4:
-        raise UserError(f"{where}: box {text.strip()!r} is not X,Y,W,H (four numbers, pixels)")
+    if len(values) != 4 or not all(math.isfinite(v) for v in values):
+        raise UserError(f"{where}: box {text.strip()!r} is not X,Y,W,H (four finite numbers, pixels)")
     return values
 
 
@@ -62,8 +62,15 @@ def _name(video: Path, root: Path) -> str:
     return "__".join(parts) or video.stem
 
 
-def discover(input_path, out_root) -> list[Job]:
-    """Jobs for a folder of videos or a manifest CSV (see the module docstring)."""
+def _widths_beside(video: Path, name: str) -> str | None:
+    path = video.parent / name.replace("{video}", video.stem)
+    return str(path) if path.is_file() else None
+
+
+def discover(input_path, out_root, road_widths_name: str = "truth.csv") -> list[Job]:
+    """Jobs for a folder of videos or a manifest CSV (see the module docstring).
+    ``road_widths_name``: the road-width CSV looked for beside each video of a folder
+    (``{video}`` stands for the video's name without suffix)."""
     input_path, out_root = Path(input_path), Path(out_root)
     jobs = []
     if input_path.is_file():
@@ -87,9 +94,8 @@ def discover(input_path, out_root) -> list[Job]:
             else:
                 raise UserError(f"no box for {video}: write X,Y,W,H into {box_file.name} beside it "
                                 "or give a manifest CSV")
-            truth = video.parent / "truth.csv"
             jobs.append(Job(str(video), box, str(out_root / _name(video, input_path)),
-                            str(truth) if truth.is_file() else None))
+                            _widths_beside(video, road_widths_name)))
     else:
         raise UserError(f"{input_path} does not exist; give a folder of videos or a manifest CSV")
     if not jobs:
@@ -115,12 +121,6 @@ def label_job(job: Job, config: LabelConfig, max_frames: int | None = None) -> d
                 "labelled": 0, "frames": 0, "seconds": round(time.perf_counter() - started, 3)}
     return {"video": job.video, "out_dir": job.out_dir, "status": summary.status, "message": summary.message,
             "labelled": summary.labelled, "frames": summary.frames, "seconds": round(summary.seconds, 3)}
-
-
-def _remove_stale_partials(job: Job) -> None:
-    out = Path(job.out_dir)
-    for stale in out.parent.glob(f"{out.name}.partial-*"):
-        shutil.rmtree(stale, ignore_errors=True)
 
 
 def _run_local(jobs, config, max_frames, workers: int, report):
@@ -153,12 +153,14 @@ def _run_ray(jobs, config, max_frames, address: str, report):
 
 
 def run_batch(input_path, out_root, config: LabelConfig = LabelConfig(), workers: int = 2,
-              ray_address: str | None = None, log=None, max_frames: int | None = None) -> dict:
+              ray_address: str | None = None, log=None, max_frames: int | None = None,
+              road_widths_name: str = "truth.csv") -> dict:
     """Label every job of ``input_path`` into ``out_root`` (at most ``max_frames`` frames
-    of each video); skip finished ones.
+    of each video; road widths from ``road_widths_name`` beside each video); skip finished ones.
 
-    Returns the summary also written to ``out_root/batch.json``: per-video outcomes and
-    counts (``done``, ``skipped_finished``, ``failed``). ``log(line)`` receives progress.
+    Returns the summary also written to ``out_root/batch.json`` after each video: per-video
+    outcomes and counts (``done``, ``skipped_finished``, ``failed``, ``pending``).
+    ``log(line)`` receives progress.
     """
     if workers < 1:
         raise UserError(f"--workers must be at least 1, got {workers}")
@@ -166,25 +168,30 @@ def run_batch(input_path, out_root, config: LabelConfig = LabelConfig(), workers
         raise UserError(f"--frames must be at least 1, got {max_frames}")
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     out_root = Path(out_root)
-    jobs = discover(input_path, out_root)
+    jobs = discover(input_path, out_root, road_widths_name)
     todo = [job for job in jobs if not is_finished(job.out_dir)]
-    log(f"{len(jobs)} videos, {len(jobs) - len(todo)} already finished, {len(todo)} to label")
     for job in todo:
-        _remove_stale_partials(job)
+        remove_stale_partials(job.out_dir)
     results = []
+
+    def summary():
+        return {"input": str(input_path), "method": config.method, "jobs": [asdict(j) for j in jobs],
+                "results": results, "done": sum(r["status"] != "failed" for r in results),
+                "skipped_finished": len(jobs) - len(todo), "failed": sum(r["status"] == "failed" for r in results),
+                "pending": len(todo) - len(results)}
 
     def report(result):
         results.append(result)
+        atomic_write_json(out_root / "batch.json", summary())
         log(f"[{len(results)}/{len(todo)}] {result['status']}: {result['video']} -> {result['labelled']} labels"
             + (f" ({result['message']})" if result["message"] else ""))
 
+    out_root.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(out_root / "batch.json", summary())
+    log(f"{len(jobs)} videos, {len(jobs) - len(todo)} already finished, {len(todo)} to label")
     if todo:
         if ray_address is not None:
             _run_ray(todo, config, max_frames, ray_address, report)
         else:
             _run_local(todo, config, max_frames, min(workers, len(todo)), report)
-    summary = {"input": str(input_path), "method": config.method, "jobs": [asdict(j) for j in jobs],
-               "results": results, "done": sum(r["status"] != "failed" for r in results),
-               "skipped_finished": len(jobs) - len(todo), "failed": sum(r["status"] == "failed" for r in results)}
-    atomic_write_json(out_root / "batch.json", summary)
-    return summary
+    return summary()

@@ -160,6 +160,9 @@ class LabelSummary:
 
 def _validate_box(box, width: int, height: int, frame: int = 0):
     x, y, w, h = box
+    if not all(math.isfinite(v) for v in box):
+        raise UserError(f"navigator box {tuple(box)} holds a value that is not a finite number; "
+                        "give X,Y,W,H in pixels")
     if not (w >= 3 and h >= 3):
         raise UserError(f"navigator box {w}x{h} px is too small; give a box of at least 3x3 px")
     if x < 0 or y < 0 or x + w > width or y + h > height:

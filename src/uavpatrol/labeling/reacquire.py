@@ -12,9 +12,11 @@ tracker's last key patch. The search widens with the frames since the loss:
    follows the walker, so they reappear near where they were);
 2. then, until :attr:`SearchConfig.wide_frames`, a window of
    :attr:`SearchConfig.wide_radius_boxes` box sizes;
-3. then the whole frame, every :attr:`SearchConfig.whole_frame_every` frames: a coarse
-   correlation at half resolution proposes the best peaks, each verified at full
-   resolution in a small window.
+3. then the whole frame, every :attr:`SearchConfig.whole_frame_every` frames.
+
+In each, a coarse correlation at half resolution (the unscaled rotations) proposes the
+:attr:`SearchConfig.candidates` best peaks, each verified at full resolution with every
+template in a small window.
 
 A match counts when its correlation reaches :attr:`SearchConfig.accept_score`. The search
 resumes the track only once :attr:`SearchConfig.confirm_frames` consecutive frames matched
@@ -48,7 +50,7 @@ class SearchConfig:
     wide_frames: int = 30
     wide_radius_boxes: float = 12.0
     whole_frame_every: int = 4
-    whole_frame_candidates: int = 4
+    candidates: int = 4
     accept_score: float = 0.7
     confirm_frames: int = 3
     confirm_radius_boxes: float = 1.0
@@ -60,8 +62,8 @@ class SearchConfig:
             raise ValueError(f"template scales must be positive, got {self.scales}")
         if not 0 <= self.near_frames <= self.wide_frames:
             raise ValueError(f"need 0 <= near_frames <= wide_frames, got {self.near_frames}, {self.wide_frames}")
-        if min(self.whole_frame_every, self.whole_frame_candidates, self.confirm_frames) < 1:
-            raise ValueError("whole_frame_every, whole_frame_candidates and confirm_frames must be >= 1")
+        if min(self.whole_frame_every, self.candidates, self.confirm_frames) < 1:
+            raise ValueError("whole_frame_every, candidates and confirm_frames must be >= 1")
         if not -1.0 < self.accept_score < 1.0:
             raise ValueError(f"accept score must lie in (-1, 1), got {self.accept_score}")
 
@@ -184,27 +186,36 @@ class NavigatorSearch:
 
     def _search(self, gray, templates) -> tuple[float, tuple[float, float] | None]:
         cfg, n = self.config, self.frames_searched
-        if n <= cfg.near_frames:
-            return best_match(gray, self.last_centre, cfg.near_radius_boxes * self.box_px, templates)
+        height, width = gray.shape[:2]
         if n <= cfg.wide_frames:
-            return best_match(gray, self.last_centre, cfg.wide_radius_boxes * self.box_px, templates)
-        if (n - cfg.wide_frames - 1) % cfg.whole_frame_every:
+            radius = (cfg.near_radius_boxes if n <= cfg.near_frames else cfg.wide_radius_boxes) * self.box_px
+            u, v = self.last_centre
+            region = (max(0, int(u - radius)), max(0, int(v - radius)),
+                      min(width, int(u + radius) + 1), min(height, int(v + radius) + 1))
+        elif (n - cfg.wide_frames - 1) % cfg.whole_frame_every:
             return -1.0, None
-        return self._whole_frame(gray, templates)
+        else:
+            region = (0, 0, width, height)
+        return self._search_region(gray, region, templates)
 
-    def _whole_frame(self, gray, templates) -> tuple[float, tuple[float, float] | None]:
-        small = cv2.resize(gray, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
+    def _search_region(self, gray, region, templates) -> tuple[float, tuple[float, float] | None]:
+        """Coarse correlation of ``region = (x0, y0, x1, y1)`` at half resolution; its best
+        peaks verified at full resolution."""
+        x0, y0, x1, y1 = (v - v % 2 for v in region)
+        small = cv2.resize(gray[y0:y1, x0:x1], None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
         response = None
         for template in self.coarse_templates:
+            if small.shape[0] < template.shape[0] or small.shape[1] < template.shape[1]:
+                return -1.0, None
             r = cv2.matchTemplate(small, template, cv2.TM_CCOEFF_NORMED)
             response = r if response is None else np.maximum(response, r)
         if response is None:
             return -1.0, None
         th, tw = self.coarse_templates[0].shape[:2]
         best, where = -1.0, None
-        for x, y in _peaks(np.nan_to_num(response, nan=-1.0), self.config.whole_frame_candidates,
+        for x, y in _peaks(np.nan_to_num(response, nan=-1.0), self.config.candidates,
                            max(2, int(self.box_px / 2))):
-            centre = (2.0 * (x + (tw - 1) / 2.0) + 0.5, 2.0 * (y + (th - 1) / 2.0) + 0.5)
+            centre = (x0 + 2.0 * (x + (tw - 1) / 2.0) + 0.5, y0 + 2.0 * (y + (th - 1) / 2.0) + 0.5)
             score, found = best_match(gray, centre, 3.0, templates)
             if found is not None and score > best:
                 best, where = score, found

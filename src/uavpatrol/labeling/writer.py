@@ -12,7 +12,8 @@ be empty (a sample with only one of them); ``road_width_frac`` is empty when unk
 The folder is assembled as ``DIR.partial-<pid>`` and renamed to ``DIR`` by
 :meth:`DatasetWriter.finish`, which is also called after a failure so that the good part
 is kept; ``meta.json``'s ``status`` then says what happened. A killed process leaves only
-the ``.partial`` folder, never a ``DIR`` that looks complete.
+the ``.partial`` folder, never a ``DIR`` that looks complete; the next run into ``DIR``
+deletes it (:func:`remove_stale_partials`).
 """
 
 from __future__ import annotations
@@ -67,6 +68,7 @@ class DatasetWriter:
         ensure_writable_parent(self.out_dir)
         self.image_format = image_format
         self.tmp_dir = self.out_dir.with_name(f"{self.out_dir.name}.partial-{os.getpid()}")
+        remove_stale_partials(self.out_dir)
         if self.tmp_dir.exists():
             shutil.rmtree(self.tmp_dir)
         (self.tmp_dir / "images").mkdir(parents=True)
@@ -103,6 +105,29 @@ class DatasetWriter:
         else:
             os.replace(self.tmp_dir, self.out_dir)
         return self.out_dir
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, another user's
+        return True
+    return True
+
+
+def remove_stale_partials(out_dir) -> list[Path]:
+    """Delete the ``OUT.partial-PID`` folders of ``out_dir`` left by labelling runs that
+    were killed (their process is gone); returns them. A live run's folder is kept."""
+    out_dir = Path(out_dir)
+    removed = []
+    for stale in out_dir.parent.glob(f"{out_dir.name}.partial-*"):
+        pid = stale.name.rsplit("-", 1)[-1]
+        if stale.is_dir() and not (pid.isdigit() and int(pid) != os.getpid() and _process_alive(int(pid))):
+            shutil.rmtree(stale, ignore_errors=True)
+            removed.append(stale)
+    return removed
 
 
 def is_finished(out_dir) -> bool:
