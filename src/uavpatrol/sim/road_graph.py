@@ -298,7 +298,7 @@ def _merge_parallel(pieces: list[Piece]) -> list[Piece]:
                 continue
             middle = (line_a + line_b) / 2
             middle[0], middle[-1] = base.points_m[0], base.points_m[-1]
-            width = min(MAX_WIDTH_M, float(gaps[1:-1].mean()) + (base.attrs["width_m"] + p.attrs["width_m"]) / 2)
+            width = min(MAX_WIDTH_M, float(gaps.max()) + (base.attrs["width_m"] + p.attrs["width_m"]) / 2)
             wider = base if base.attrs["width_m"] >= p.attrs["width_m"] else p
             attrs = {**wider.attrs, "width_m": max(width, wider.attrs["width_m"]),
                      "lanes": base.attrs["lanes"] + p.attrs["lanes"]}
