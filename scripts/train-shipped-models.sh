@@ -83,7 +83,7 @@ $U export --model runs/models20/upn-s5 --out src/uavpatrol/assets/uavpatrolnet.o
 $U export --model runs/models2/dronet-rot --out src/uavpatrol/assets/dronet.onnx
 $U export --model runs/models/trailnet-ft --out src/uavpatrol/assets/trailnet.onnx
 # the weights for `train --init`, without the optimizer's state (a third of the size)
-.venv/bin/python -c "from uavpatrol.training.checkpoint import read_checkpoint, save_checkpoint; \
+.venv/bin/python -c "from uavpatrol.models.checkpoint import read_checkpoint, save_checkpoint; \
 c = read_checkpoint('runs/models20/upn-s5/best.pt'); c.pop('optimizer_state', None); \
 save_checkpoint('src/uavpatrol/assets/uavpatrolnet.pt', c)"
 $U evaluate --data runs/data/test/*/labeled --models runs/models20/upn-s5 runs/models2/dronet-rot \

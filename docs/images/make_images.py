@@ -93,7 +93,7 @@ def architecture(out: Path) -> Path:
     _box(ax, 0.2, yb, 1.75, hb, "drone", ["simulate-serve,", "PX4 / ArduPilot,", "DJI app"], sim)
     _box(ax, 2.45, yb, 2.3, hb, "link/", ["sim | mavlink | djiapp", "frames + telemetry in,", "velocity + yaw rate out;",
                                          "hold / return / land"], fly)
-    _box(ax, 5.4, yb, 3.0, hb, "runtime/policy", ["data.preprocess (the same", "function as in training)",
+    _box(ax, 5.4, yb, 3.0, hb, "policy/base", ["data.preprocess (the same", "function as in training)",
                                                   "-> network -> mixture", "+ translation (or oracle)"], fly)
     _box(ax, 9.2, yb, 3.4, hb, "runtime/pilot + control/", ["watchdog, operator stop,", "candidates, instruction,",
                                                             "speed / yaw rate / lateral,", "limits, geofence, home"], fly)

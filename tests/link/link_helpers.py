@@ -9,13 +9,13 @@ import threading
 import torch
 
 from uavpatrol.control.config import ControllerConfig
-from uavpatrol.control.oracle import OraclePolicy
+from uavpatrol.policy.oracle import OraclePolicy
 from uavpatrol.runtime.bus import MessageBus
 from uavpatrol.runtime.flight import flight_header
 from uavpatrol.runtime.loop import LoopConfig, RuntimeLoop
 from uavpatrol.messages import Command, FrameInfo
 from uavpatrol.runtime.pilot import Pilot
-from uavpatrol.runtime.policy import TelemetryOraclePolicy
+from uavpatrol.policy.oracle import TelemetryOraclePolicy
 from uavpatrol.runtime.replay import replay_messages
 from uavpatrol.runtime.watchdog import WatchdogConfig
 

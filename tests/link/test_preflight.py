@@ -7,14 +7,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from uavpatrol.control.oracle import OraclePolicy
+from uavpatrol.policy.oracle import OraclePolicy
 from uavpatrol.errors import UserError
 from uavpatrol.link.geo import GeoOrigin
 from uavpatrol.link.mavlink import MavlinkLink
 from uavpatrol.models.mixture import Mixture
 from uavpatrol.runtime.flight import FlightPlan, fly
 from uavpatrol.runtime.loop import LoopConfig
-from uavpatrol.runtime.policy import TelemetryOraclePolicy
+from uavpatrol.policy.oracle import TelemetryOraclePolicy
 
 from link_helpers import free_port, sim_server
 

@@ -5,15 +5,16 @@ import json
 
 import pytest
 
-from uavpatrol.control.oracle import OraclePolicy
+from uavpatrol.policy.oracle import OraclePolicy
 from uavpatrol.errors import UserError
 from uavpatrol.link.sim import SimLink
 from uavpatrol.runtime.bus import MessageBus
-from uavpatrol.runtime.flight import FlightPlan, fly, load_instructions
+from uavpatrol.runtime.flight import FlightPlan, fly
+from uavpatrol.runtime.operator_inputs import load_instructions
 from uavpatrol.runtime.flightlog import read_flight_log
 from uavpatrol.runtime.loop import LoopConfig
 from uavpatrol.messages import Command, Operator
-from uavpatrol.runtime.policy import TelemetryOraclePolicy
+from uavpatrol.policy.oracle import TelemetryOraclePolicy
 from uavpatrol.runtime.replay import replay_messages
 
 from link_helpers import sim_server

@@ -56,7 +56,7 @@ def test_held_out_and_tuning_worlds_are_kept_apart(tmp_path):
 
 
 def test_edge_refinement_variants_name_the_rows():
-    from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT
+    from uavpatrol.policy.road_edges import DEFAULT_EDGE_REFINEMENT
     from uavpatrol.patrol.bench import file_stem, policy_variants
 
     models = parse_models(["uavpatrolnet=a.onnx"])

@@ -52,7 +52,10 @@ def test_patrol_writes_every_output(world_file, tmp_path, capsys):
     assert main(["patrol", "--world", str(world_file), "--model", "oracle", "--route", str(out / "route.json"),
                  "--seed", "5", "--map-px", "0", "--no-video", "--out", str(again), "--no-progress"]) == 0
     assert json.loads((again / "report.json").read_text())["frames"] == report["frames"]
-    assert sorted(p.name for p in again.iterdir()) == ["report.json", "route.json", "track.csv"]
+    assert sorted(p.name for p in again.iterdir()) == ["flight.jsonl", "report.json", "route.json", "track.csv"]
+    # the patrol flew the flight's loop: its log replays command for command
+    assert main(["replay", str(again / "flight.jsonl")]) == 0
+    assert "identical" in capsys.readouterr().out
 
 
 def test_a_map_point_beside_the_junction_is_warned_about(world_file, tmp_path, capsys):
@@ -76,8 +79,8 @@ def test_a_map_point_beside_the_junction_is_warned_about(world_file, tmp_path, c
 
 
 def test_the_shipped_network_flies_with_and_without_the_edge_refinement(world_file, tmp_path):
-    from uavpatrol.cli.predict import DEFAULT_MODEL
-    from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT
+    from uavpatrol.models.shipped import DEFAULT_MODEL
+    from uavpatrol.policy.road_edges import DEFAULT_EDGE_REFINEMENT
 
     reports = {}
     for flag in ([], ["--no-edge-refinement"]):

@@ -7,11 +7,12 @@ import pytest
 
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.instructions import Instruction
-from uavpatrol.control.oracle import OraclePolicy
+from uavpatrol.policy.oracle import OraclePolicy
 from uavpatrol.control.state_machine import PatrolEvent
 from uavpatrol.patrol.route import Junction, Route
 from uavpatrol.control.instruction_file import TimedInput, parse_instruction_entries
-from uavpatrol.patrol.runner import PatrolConfig, TruthPolicy, run_patrol
+from uavpatrol.patrol.runner import PatrolConfig, run_patrol
+from uavpatrol.policy.oracle import TruthPolicy
 from uavpatrol.sim.env import EnvConfig, PatrolEnv
 from uavpatrol.sim.ground import TiledGround
 from uavpatrol.sim.ground_cover import build_ground_cover

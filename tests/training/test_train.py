@@ -13,7 +13,7 @@ from uavpatrol.data.augment import AugmentConfig
 from uavpatrol.data.synthetic import write_recording
 from uavpatrol.errors import UserError
 from uavpatrol.models.predictor import Predictor
-from uavpatrol.training.checkpoint import read_checkpoint
+from uavpatrol.models.checkpoint import read_checkpoint
 from uavpatrol.training.run import TrainConfig, train
 
 torch.set_num_threads(1)

@@ -3,7 +3,7 @@
 Each timed step is what the patrol runner does every 100 ms: the policy's prediction for a
 400x225 simulator frame (flight view cut, preprocessing, ONNX Runtime, decoding, the
 frame's mirror image run in the same batch and averaged in, the road-edge refinement and
-road-ahead check: :func:`uavpatrol.models.flight_prediction.flight_prediction`), then the controller's
+road-ahead check: :func:`uavpatrol.policy.network.flight_prediction`), then the controller's
 decision (candidates, instructions, safety). The model is the one given, else
 the shipped model if present, else UAVPatrolNet at the paper's size with random weights
 (latency does not depend on the weights). Frames come from the simulator env over world 0
@@ -37,7 +37,7 @@ def run(args):
     import torch
 
     from uavpatrol.bench import BenchResult
-    from uavpatrol.cli.predict import DEFAULT_MODEL
+    from uavpatrol.models.shipped import DEFAULT_MODEL
     from uavpatrol.control.command import Telemetry
     from uavpatrol.control.config import ControllerConfig
     from uavpatrol.control.controller import PatrolController
@@ -45,8 +45,8 @@ def run(args):
     from uavpatrol.models import registry
     from uavpatrol.models.onnx_export import export_onnx
     from uavpatrol.models.predictor import Predictor
-    from uavpatrol.models.flight_prediction import flight_prediction
-    from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, refine_prediction
+    from uavpatrol.policy.network import flight_prediction
+    from uavpatrol.policy.road_edges import DEFAULT_EDGE_REFINEMENT, refine_prediction
     from uavpatrol.sim.env import EnvConfig, PatrolEnv
     from uavpatrol.sim.world import load_world
 

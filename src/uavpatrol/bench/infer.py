@@ -41,7 +41,7 @@ def run(args):
     import torch
 
     from uavpatrol.bench import BenchResult
-    from uavpatrol.cli.predict import DEFAULT_MODEL
+    from uavpatrol.models.shipped import DEFAULT_MODEL
     from uavpatrol.data.preprocess import preprocess_frame
     from uavpatrol.models import registry
     from uavpatrol.models.onnx_export import export_onnx

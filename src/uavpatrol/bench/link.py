@@ -85,7 +85,7 @@ def run(args):
     from uavpatrol.link.geo import GeoOrigin
     from uavpatrol.link.mavlink import MavlinkLink
     from uavpatrol.link.sim import SimLink
-    from uavpatrol.runtime.flight import load_policy
+    from uavpatrol.policy.loading import load_policy
     from uavpatrol.sim.world import load_world
 
     world = load_world(0)

@@ -105,9 +105,9 @@ def run(args) -> int:
     from uavpatrol.runtime.bus import MessageBus
     from uavpatrol.control.config import ControllerConfig
     from uavpatrol.cli.controller_file import load_controller_config
-    from uavpatrol.runtime.flight import (
-        FlightPlan, fly, load_geofence, load_instructions, load_policy, open_link, safety_limits,
-    )
+    from uavpatrol.policy.loading import load_policy
+    from uavpatrol.runtime.flight import FlightPlan, fly, load_geofence, open_link, safety_limits
+    from uavpatrol.runtime.operator_inputs import load_instructions
     from uavpatrol.runtime.loop import LoopConfig
     from uavpatrol.runtime.watchdog import WatchdogConfig
 
@@ -123,7 +123,7 @@ def run(args) -> int:
     geofence = load_geofence(args.geofence, origin) if args.geofence else None
     base = load_controller_config(args.controller) if args.controller else ControllerConfig()
     controller = safety_limits(base, args.max_speed, args.max_distance, args.low_battery, geofence)
-    from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT
+    from uavpatrol.policy.road_edges import DEFAULT_EDGE_REFINEMENT
 
     policy = load_policy(args.model, world, edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT)
     try:

@@ -42,7 +42,7 @@ def register(subparsers) -> None:
     parser.add_argument("--no-edge-refinement", action="store_true",
                         help="fly the network's directions as they are: one network run a frame, without the "
                              "mirror averaging, the road-edge refinement and the road-ahead check "
-                             "(uavpatrol.models.flight_prediction, road_edges, road_ahead)")
+                             "(uavpatrol.policy.network, road_edges, road_ahead)")
     parser.set_defaults(handler=run)
 
     bench = subparsers.add_parser(
@@ -98,7 +98,7 @@ def _env(args):
 
 
 def run(args: argparse.Namespace) -> int:
-    from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT
+    from uavpatrol.policy.road_edges import DEFAULT_EDGE_REFINEMENT
     from uavpatrol.patrol.session import patrol_to_folder
     from uavpatrol.sim.world import load_world
 

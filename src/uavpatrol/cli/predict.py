@@ -7,8 +7,8 @@ import json
 from pathlib import Path
 
 from uavpatrol.errors import UserError
+from uavpatrol.models.shipped import DEFAULT_MODEL
 
-DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "assets" / "uavpatrolnet.onnx"
 CANDIDATE_THRESHOLD = 0.3
 """Relative density above which a direction is a candidate (the flight script's 0.3)."""
 

@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"{exc} (check --direction-weight, --translation-weight and --max-rotation)") from exc
     model_args = dict(args.model_arg)
     if args.init and not model_args:
-        from uavpatrol.training.checkpoint import read_checkpoint, resolve_checkpoint_path
+        from uavpatrol.models.checkpoint import read_checkpoint, resolve_checkpoint_path
 
         model_args = read_checkpoint(resolve_checkpoint_path(args.init))["model_args"]
     config = TrainConfig(

@@ -82,7 +82,7 @@ def export_checkpoint(checkpoint_path: Path, onnx_path: Path) -> tuple[Path, Pat
     """
     from uavpatrol.errors import UserError
     from uavpatrol.fileio import atomic_write_json
-    from uavpatrol.training.checkpoint import model_from_checkpoint, read_checkpoint, resolve_checkpoint_path
+    from uavpatrol.models.checkpoint import model_from_checkpoint, read_checkpoint, resolve_checkpoint_path
 
     if onnx_path.suffix != ".onnx":
         raise UserError(f"--out {onnx_path} must end in .onnx")

@@ -65,7 +65,7 @@ class Predictor:
         ``device`` applies to PyTorch checkpoints, ``intra_op_threads`` to ONNX Runtime.
         Raises UserError (naming the file) for a missing or foreign file.
         """
-        from uavpatrol.training.checkpoint import model_from_checkpoint, read_checkpoint, resolve_checkpoint_path
+        from uavpatrol.models.checkpoint import model_from_checkpoint, read_checkpoint, resolve_checkpoint_path
 
         path = Path(path)
         if not path.exists():

@@ -14,6 +14,8 @@ from uavpatrol.errors import UserError
 
 ASSETS_DIR = Path(__file__).resolve().parent.parent / "assets"
 SHIPPED = ("uavpatrolnet", "dronet", "trailnet", "resnet6")
+DEFAULT_MODEL = ASSETS_DIR / "uavpatrolnet.onnx"
+"""The model every command flies or predicts with when none is given."""
 
 
 def shipped_model(name: str = "uavpatrolnet", suffix: str = ".onnx") -> Path:

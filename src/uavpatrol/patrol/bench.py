@@ -3,7 +3,7 @@
 For each world seed (from 1000: never used in training) a 1 km route with 3 junction
 instructions is generated once, and every policy (the models given, plus the oracle on
 simulator truth) flies it at 60 m with GPS noise on, through the same controller; the
-networks with the road-edge refinement of :mod:`uavpatrol.models.road_edges` unless
+networks with the road-edge refinement of :mod:`uavpatrol.policy.road_edges` unless
 ``--edge-refinement off`` (``both``: a second row per network without it). Writes
 ``OUT/runs/<world>/<policy>.json`` (each patrol's report), ``OUT/table.md`` and
 ``OUT/table.json``.
@@ -28,10 +28,11 @@ import numpy as np
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_write_bytes, atomic_write_json, atomic_write_text
-from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
+from uavpatrol.policy.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
 from uavpatrol.patrol.report import draw_failure, failure_window
 from uavpatrol.patrol.route import corner_instructions
-from uavpatrol.patrol.session import ORACLE, fly, load_policy, load_route
+from uavpatrol.patrol.session import fly, load_route
+from uavpatrol.policy.loading import ORACLE, load_policy
 from uavpatrol.sim.env import EnvConfig
 
 PAPER_ROWS = [("paper: UAVPatrolNet (real flight)", 0.866, 0.807), ("paper: pilot, one month", 0.881, 0.833)]
@@ -151,7 +152,7 @@ EDGE_REFINEMENT_MODES = ("on", "off", "both")
 def policy_variants(models: dict[str, str], edge_refinement: str) -> dict[str, tuple[str, EdgeRefinementConfig | None]]:
     """Table row name -> (model spec, road-edge refinement or None) for ``--edge-refinement``.
 
-    ``on``: every model with the refinement (:mod:`uavpatrol.models.road_edges`); ``off``:
+    ``on``: every model with the refinement (:mod:`uavpatrol.policy.road_edges`); ``off``:
     the networks alone; ``both``: each model twice, the second row named
     ``NAME (network only)``. The oracle needs no refinement and is flown once.
     """
@@ -185,7 +186,7 @@ def _fly_world(task: tuple) -> tuple[str, list[tuple[str, dict]]]:
     instructions = list(route.instructions) + (list(corner_instructions(route, world.roads)) if corners else [])
     results = []
     for name, (spec, edges) in variants.items():
-        policy = load_policy(spec, world, threads, edges)
+        policy = load_policy(spec, world, threads, edges, oracle_at="truth")
         try:
             flown = fly(world, policy, route, instructions, [], controller, EnvConfig(),
                         flight_seed(seed, noise_index))

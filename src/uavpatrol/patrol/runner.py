@@ -5,7 +5,7 @@ Each period is one tick of the :class:`~uavpatrol.runtime.loop.RuntimeLoop` that
 :class:`~uavpatrol.runtime.pilot.Pilot` (watchdog, operator inputs, the controller, which
 sees only the noisy GPS fix, the heading and the battery, and the safety limits) -> one
 command -> :class:`~uavpatrol.patrol.env_link.EnvLink` -> :class:`uavpatrol.sim.env.PatrolEnv`.
-The frame is scored against the truth (:mod:`uavpatrol.patrol.scores`) and the route's
+The frame is scored against the truth (:mod:`uavpatrol.sim.scores`) and the route's
 progress tracked on the true position (:class:`uavpatrol.patrol.route.RouteProgress`).
 
 The patrol ends when the route is completed, the drone has landed, it is farther than
@@ -30,42 +30,21 @@ from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.controller import ControlStep
 from uavpatrol.control.instruction_file import TimedInput
 from uavpatrol.control.instructions import Instruction
-from uavpatrol.control.oracle import OraclePolicy
+from uavpatrol.policy.oracle import TruthPolicy
 from uavpatrol.control.state_machine import PatrolState
 from uavpatrol.models.decode import Prediction
 from uavpatrol.patrol.env_link import EnvLink
+from uavpatrol.policy.base import Policy
 from uavpatrol.patrol.route import Route, RouteProgress
-from uavpatrol.patrol.scores import frame_scores
+from uavpatrol.sim.scores import frame_scores
 from uavpatrol.runtime.bus import MessageBus
-from uavpatrol.runtime.flight import flight_header, timed_operator
+from uavpatrol.runtime.flight import flight_header
+from uavpatrol.runtime.operator_inputs import timed_operator
 from uavpatrol.runtime.flightlog import FlightLogWriter
 from uavpatrol.runtime.loop import LoopConfig, RuntimeLoop
 from uavpatrol.runtime.pilot import Pilot, TickResult, prediction_from_info
-from uavpatrol.runtime.policy import Policy
 from uavpatrol.runtime.watchdog import WatchdogConfig
 from uavpatrol.sim.env import PatrolEnv, StartPose
-
-
-class TruthPolicy:
-    """Perfect perception in the simulator: the oracle
-    (:class:`uavpatrol.control.oracle.OraclePolicy`) at the camera's TRUE pose, read from the
-    env it flies in (:meth:`fly_in`), not from the noisy telemetry; the ceiling of a bench."""
-
-    name = "oracle"
-
-    def __init__(self, oracle: OraclePolicy):
-        self.oracle = oracle
-        self.env: PatrolEnv | None = None
-
-    def fly_in(self, env: PatrolEnv) -> None:
-        """Read the true pose from ``env`` from now on."""
-        self.env = env
-
-    def predict(self, frame_bgr: np.ndarray, telemetry=None) -> Prediction:
-        if self.env is None:
-            raise RuntimeError("the truth oracle flies only in a simulator patrol (run_patrol gives it the env)")
-        pose = self.env.pose
-        return self.oracle.predict(pose.x_m, pose.y_m, pose.yaw_rad)
 
 
 @dataclass(frozen=True)

@@ -15,33 +15,19 @@ import json
 from pathlib import Path
 
 from uavpatrol.control.config import ControllerConfig
-from uavpatrol.control.oracle import OraclePolicy
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_output_dir
-from uavpatrol.models.flight_prediction import ModelPolicy
-from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
+from uavpatrol.policy.loading import load_policy
+from uavpatrol.policy.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
 from uavpatrol.patrol.report import OverlayVideo, draw_route, write_outputs
 from uavpatrol.patrol.route import Route, corner_instructions, generate_route, instruction_placement_warnings
-from uavpatrol.control.instruction_file import parse_instruction_entries
-from uavpatrol.patrol.runner import PatrolConfig, PatrolResult, TruthPolicy, run_patrol
+from uavpatrol.patrol.runner import PatrolConfig, PatrolResult, run_patrol
+from uavpatrol.runtime.operator_inputs import load_instructions
 from uavpatrol.sim.env import EnvConfig, PatrolEnv
 from uavpatrol.sim.map_render import render_map
 
-ORACLE = "oracle"
 FLIGHT_LOG = "flight.jsonl"
 """The patrol's flight log in its folder, as ``uavpatrol fly --log`` writes one (``uavpatrol replay`` reads it)."""
-
-
-def load_policy(spec: str, world, threads: int | None = None,
-                edges: EdgeRefinementConfig | None = DEFAULT_EDGE_REFINEMENT):
-    """``oracle`` or a model (RUN folder, .pt, .onnx) with the road-edge refinement
-    ``edges`` (None: the network alone); UserError naming a missing or bad file."""
-    if spec == ORACLE:
-        return TruthPolicy(OraclePolicy(world.roads))
-    from uavpatrol.models.predictor import Predictor
-
-    predictor = Predictor.load(spec, intra_op_threads=threads)
-    return ModelPolicy(predictor, edges=edges)
 
 
 def _read_json(path: Path, what: str):
@@ -68,14 +54,12 @@ def load_route(spec: str, world, seed: int, length_m: float = 1000.0, turns: int
     return route
 
 
-def load_instructions(path: str | None, route: Route):
-    """(map instructions, timed inputs): the route's own unless ``path`` gives a file."""
+def route_instructions(path: str | None, route: Route):
+    """(map instructions, timed inputs): the route's own unless ``path`` names an
+    instructions file (:func:`uavpatrol.runtime.operator_inputs.load_instructions`)."""
     if path is None:
         return list(route.instructions), []
-    try:
-        return parse_instruction_entries(_read_json(Path(path), "instructions"))
-    except ValueError as exc:
-        raise UserError(f"instructions {path}: {exc}") from exc
+    return load_instructions(path)
 
 
 def fly(world, policy, route: Route, map_instructions, timed, controller_config: ControllerConfig,
@@ -105,9 +89,9 @@ def patrol_to_folder(world, policy_spec: str, out: Path, route_spec: str = "auto
     seed = (world.seed or 0) if seed is None else seed
     controller_config = controller_config or ControllerConfig()
     env_config = env_config or EnvConfig()
-    policy = load_policy(policy_spec, world, threads, edges)
+    policy = load_policy(policy_spec, world, threads, edges, oracle_at="truth")
     route = load_route(route_spec, world, seed, route_length_m, turns)
-    map_instructions, timed = load_instructions(instructions, route)
+    map_instructions, timed = route_instructions(instructions, route)
     at_corners = list(corner_instructions(route, world.roads)) if corners else []
     map_instructions = list(map_instructions) + at_corners
     warnings = instruction_placement_warnings(map_instructions, world.roads)

@@ -3,10 +3,7 @@
 - :func:`open_link` builds a :class:`~uavpatrol.link.base.DroneLink` from a ``--link`` text:
   ``sim`` (127.0.0.1:5760), ``sim:HOST:PORT``, ``mavlink:URL`` (``udp://127.0.0.1:14540``,
   ``udpout://``, ``tcp://``, ``/dev/ttyACM0:57600``), ``djiapp:HOST[:PORT]`` (6665).
-- :func:`load_policy`: ``oracle`` (needs the world) or a RUN folder / ``.pt`` / ``.onnx``.
-- :func:`load_instructions`: an instructions file (map instructions, and inputs given at
-  a time during the flight: phrases, buttons, instructions) or a route file
-  (``uavpatrol-route/1``) whose instructions are taken.
+- instructions files are read by :mod:`uavpatrol.runtime.operator_inputs`.
 - :func:`fly` ties them together with the pilot, the flight log and the message bus.
 """
 
@@ -20,16 +17,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from uavpatrol.control.config import ControllerConfig
-from uavpatrol.control.instruction_file import TimedInput, parse_instruction_entries
+from uavpatrol.control.instruction_file import TimedInput
 from uavpatrol.control.instructions import Instruction
-from uavpatrol.control.state_machine import PatrolEvent
 from uavpatrol.errors import UserError
 from uavpatrol.link.base import DroneLink, LinkError
 from uavpatrol.link.geo import GeoOrigin
-from uavpatrol.models.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
 from uavpatrol.runtime.bus import MessageBus
 from uavpatrol.runtime.flightlog import FlightLogWriter
 from uavpatrol.runtime.loop import LoopConfig, RuntimeLoop, operator_stop
+from uavpatrol.runtime.operator_inputs import timed_operator
 from uavpatrol.messages import Operator
 from uavpatrol.runtime.pilot import Pilot
 from uavpatrol.runtime.watchdog import WatchdogConfig
@@ -67,58 +63,6 @@ def open_link(spec: str, video_url: str | None = None, dji_telemetry_port: int =
         host, port = _host_port(rest, 6665, spec)
         return DjiAppLink(host, port, telemetry_port=dji_telemetry_port, video_url=video_url, geo_origin=geo_origin)
     raise UserError(f"--link {spec!r} not understood; use one of {LINK_FORMS}")
-
-
-def load_policy(model: str, world=None, intra_op_threads: int | None = None,
-                edges: EdgeRefinementConfig | None = DEFAULT_EDGE_REFINEMENT):
-    """``oracle`` (:mod:`uavpatrol.control.oracle`'s perception at the reported pose; needs
-    ``world``) or a model file (``intra_op_threads``: ONNX Runtime's, None = its default)
-    with the road-edge refinement ``edges`` (None: the network alone)."""
-    from uavpatrol.models.flight_prediction import ModelPolicy
-    from uavpatrol.runtime.policy import TelemetryOraclePolicy
-
-    if model == "oracle":
-        if world is None:
-            raise UserError("--model oracle needs --world (the oracle reads the world's road map)")
-        from uavpatrol.control.oracle import OraclePolicy
-
-        return TelemetryOraclePolicy(OraclePolicy(world.roads))
-    from uavpatrol.models.predictor import Predictor
-
-    return ModelPolicy(Predictor.load(model, intra_op_threads=intra_op_threads), edges=edges)
-
-
-def load_instructions(path) -> tuple[list[Instruction], list[TimedInput]]:
-    """(map instructions, inputs given during the flight by time) from an instructions file
-    (:mod:`uavpatrol.control.instruction_file`) or a route file; UserError naming the file
-    and the entry when one is invalid."""
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise UserError(f"cannot read instructions {path}: {exc}") from exc
-    try:
-        map_instructions, timed = parse_instruction_entries(data)
-        for entry in timed:
-            timed_operator(entry)
-    except ValueError as exc:
-        raise UserError(f"{path}: {exc}") from exc
-    return map_instructions, timed
-
-
-_OPERATOR_OF_EVENT = {PatrolEvent.STOP: "stop", PatrolEvent.RESUME: "resume", PatrolEvent.RETURN_HOME: "return"}
-
-
-def timed_operator(entry: TimedInput) -> Operator:
-    """The operator message a timed entry sends at its ``time_s`` [s of flight clock]: an
-    instruction, or stop / resume / return; ValueError for an input a flight cannot take."""
-    if isinstance(entry.value, Instruction):
-        return Operator(action="instruction", instruction=json.dumps(entry.value.to_dict()), time_s=entry.time_s)
-    action = _OPERATOR_OF_EVENT.get(entry.value)
-    if action is None:
-        raise ValueError(f"{entry.text!r} at {entry.time_s:g} s: a flight takes stop, resume, return home, "
-                         "turns and map instructions (it starts the patrol itself on take-off)")
-    return Operator(action=action, time_s=entry.time_s)
 
 
 def load_geofence(path, origin=None) -> tuple[tuple[float, float], ...]:

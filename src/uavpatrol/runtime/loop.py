@@ -37,7 +37,7 @@ from uavpatrol.link.base import CameraFrame, DroneLink
 from uavpatrol.runtime.bus import MessageBus
 from uavpatrol.messages import Fault, FrameInfo, Operator, PredictionInfo, Status
 from uavpatrol.runtime.pilot import Pilot, TickResult
-from uavpatrol.runtime.policy import Policy
+from uavpatrol.policy.base import Policy
 
 MAX_FAULTS_PER_TICK = 20
 

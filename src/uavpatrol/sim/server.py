@@ -16,7 +16,7 @@ The vehicle emulates what an autopilot adds to the airframe: arming, take-off an
 altitude, the env's), hold, return to home (straight line, then land), and the hover a
 real drone falls back to when velocity setpoints stop for :data:`simproto.COMMAND_TIMEOUT_S`.
 Per step flown in the velocity mode it scores the TRUE pose with
-:func:`uavpatrol.patrol.scores.frame_scores` (the paper's direction and translation scores).
+:func:`uavpatrol.sim.scores.frame_scores` (the paper's direction and translation scores).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from uavpatrol.link.vehicle import VEHICLE_MODES, DroneSnapshot
 from uavpatrol.link.geo import GeoOrigin
 from uavpatrol.link.mjpeg_server import MjpegServer
 from uavpatrol.link.sim_vehicle import SimProtocolServer
-from uavpatrol.patrol.scores import frame_scores
+from uavpatrol.sim.scores import frame_scores
 
 TAKEOFF_CLIMB_MPS = 3.0
 LAND_DESCENT_MPS = 2.0

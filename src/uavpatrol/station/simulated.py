@@ -7,10 +7,10 @@ A patrol flies exactly the code path of ``uavpatrol fly --link sim``: the simula
 background thread, publishing to a fresh :class:`~uavpatrol.runtime.bus.MessageBus` the hub
 follows. The loop sends a camera preview with every frame (the page's >= 10 fps view).
 
-Models (:func:`uavpatrol.runtime.flight.load_policy`): ``oracle``
-(:class:`~uavpatrol.control.oracle.OraclePolicy` at the reported pose, perception from
+Models (:func:`uavpatrol.policy.loading.load_policy`): ``oracle``
+(:class:`~uavpatrol.policy.oracle.OraclePolicy` at the reported pose, perception from
 simulator truth) or a RUN folder / ``.pt`` / ``.onnx`` file through
-:class:`~uavpatrol.models.flight_prediction.ModelPolicy`.
+:class:`~uavpatrol.policy.network.ModelPolicy`.
 
 What became of each map instruction reaches the page like every other runtime message:
 the loop publishes ``instruction`` messages on the patrol's bus, which the hub follows.
@@ -99,7 +99,7 @@ class SimulatedPatrols:
     def policy(self, model: str, world):
         """The policy named ``model``, as ``uavpatrol fly`` loads it (one ONNX thread: the
         station shares the machine). ValueError if this station does not offer it."""
-        from uavpatrol.runtime.flight import load_policy
+        from uavpatrol.policy.loading import load_policy
 
         if model not in self.models:
             raise ValueError(f"model {model!r} is not offered by this station; choose one of {', '.join(self.models)}")

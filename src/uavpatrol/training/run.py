@@ -28,7 +28,7 @@ from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_write_json
 from uavpatrol.models import registry
 from uavpatrol.training import distributed
-from uavpatrol.training.checkpoint import (
+from uavpatrol.models.checkpoint import (
     BEST, LAST, model_from_checkpoint, read_checkpoint, resolve_checkpoint_path, save_checkpoint,
 )
 from uavpatrol.training.engine import EpochTotals, evaluate, train_one_epoch

@@ -10,10 +10,10 @@ from uavpatrol.control.controller import choose_candidate
 from uavpatrol.geometry.camera import CameraIntrinsics, CameraPose
 from uavpatrol.models.decode import Prediction
 from uavpatrol.models.mixture import Mixture, candidates
-from uavpatrol.models.road_ahead import (
+from uavpatrol.policy.road_ahead import (
     RoadAheadConfig, check_road_ahead, paved_fraction_ahead, sees_road_straight_ahead,
 )
-from uavpatrol.models.road_edges import EdgeRefinementConfig, refine_prediction
+from uavpatrol.policy.road_edges import EdgeRefinementConfig, refine_prediction
 
 CONFIG = RoadAheadConfig()
 GREEN, GREY = (60, 140, 40), (90, 90, 90)   # BGR

@@ -21,7 +21,7 @@ Bends, turns and junction branches (the larger directions) are the network's alo
 pulled towards the road under the drone, a bend that the network sees ahead would be
 taken late.
 
-The same call then runs the road-ahead check (:mod:`uavpatrol.models.road_ahead`,
+The same call then runs the road-ahead check (:mod:`uavpatrol.policy.road_ahead`,
 ``road_ahead``; None: off): where the network has lost the road straight ahead but the
 frame shows pavement there, a candidate straight ahead is added.
 """
@@ -37,7 +37,7 @@ import numpy as np
 from uavpatrol.geometry.conventions import DIRECTION_FULL_SCALE_RAD
 from uavpatrol.models.decode import Prediction
 from uavpatrol.models.mixture import Mixture
-from uavpatrol.models.road_ahead import RoadAheadConfig, check_road_ahead
+from uavpatrol.policy.road_ahead import RoadAheadConfig, check_road_ahead
 
 
 @dataclass(frozen=True)
@@ -67,7 +67,7 @@ class EdgeRefinementConfig:
     """The road-ahead check run after the edges (None: off)."""
     mirror_average: bool = True
     """Before refining, average the network's answer with its answer on the mirrored frame
-    (:func:`uavpatrol.models.flight_prediction.flight_prediction`; two network runs a frame)."""
+    (:func:`uavpatrol.policy.network.flight_prediction`; two network runs a frame)."""
 
     def __post_init__(self):
         checks = (

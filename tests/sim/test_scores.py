@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from uavpatrol.geometry.camera import CameraIntrinsics, CameraPose
-from uavpatrol.patrol.scores import direction_score, frame_scores, image_centre_on_ground, translation_score
+from uavpatrol.sim.scores import direction_score, frame_scores, image_centre_on_ground, translation_score
 from uavpatrol.sim.roads import Road, RoadNetwork
 
 EAST_ROAD = RoadNetwork({0: np.array([-500.0, 0.0]), 1: np.array([500.0, 0.0])},

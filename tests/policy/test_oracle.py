@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from uavpatrol.control.oracle import OracleConfig, OraclePolicy
+from uavpatrol.policy.oracle import OracleConfig, OraclePolicy
 from uavpatrol.sim.roads import Road, RoadNetwork
 
 

@@ -6,10 +6,10 @@ import pytest
 
 from uavpatrol.geometry.camera import CameraIntrinsics, CameraPose
 from uavpatrol.models.decode import Prediction
-from uavpatrol.models.flight_prediction import flight_prediction, mirror_average
+from uavpatrol.policy.network import flight_prediction, mirror_average
 from uavpatrol.models.mixture import Mixture
 from uavpatrol.models.predictor import Predictor
-from uavpatrol.models.road_edges import EdgeRefinementConfig, refine_prediction
+from uavpatrol.policy.road_edges import EdgeRefinementConfig, refine_prediction
 from uavpatrol.models.shipped import shipped_model
 
 

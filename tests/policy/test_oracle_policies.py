@@ -1,12 +1,12 @@
-"""The runtime's oracle is control.oracle's perception at the pose the drone reports."""
+"""The oracle policies: the road-map oracle at the reported pose (flights) and at the true pose (patrols)."""
 import math
 
 import numpy as np
 import pytest
 
-from uavpatrol.control.oracle import OraclePolicy
+from uavpatrol.policy.oracle import OraclePolicy
 from uavpatrol.messages import Telemetry
-from uavpatrol.runtime.policy import TelemetryOraclePolicy
+from uavpatrol.policy.oracle import TelemetryOraclePolicy
 from uavpatrol.sim.roads import Road, RoadNetwork
 
 

@@ -10,7 +10,7 @@ from uavpatrol.geometry.camera import CameraIntrinsics, CameraPose
 from uavpatrol.geometry.conventions import direction_from_angle, wrap_angle_rad
 from uavpatrol.models.decode import Prediction
 from uavpatrol.models.mixture import Mixture
-from uavpatrol.models.road_edges import (
+from uavpatrol.policy.road_edges import (
     EdgeRefinementConfig, bin_centres, edge_orientation_histogram, refine_direction, refine_prediction,
 )
 
@@ -144,9 +144,9 @@ def test_the_patrol_policy_refines_the_shipped_network_on_a_straight_road():
     averaging has its own tests in test_flight_prediction.py)."""
     import dataclasses
 
-    from uavpatrol.cli.predict import DEFAULT_MODEL
+    from uavpatrol.models.shipped import DEFAULT_MODEL
     from uavpatrol.models.predictor import Predictor
-    from uavpatrol.models.flight_prediction import ModelPolicy
+    from uavpatrol.policy.network import ModelPolicy
     from uavpatrol.sim.render import render_frame
     from uavpatrol.sim.world import load_world
 

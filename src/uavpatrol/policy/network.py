@@ -1,6 +1,6 @@
 """The prediction a flight acts on for one camera frame: the network's answer averaged with
 its answer on the mirrored frame, then refined on the road edges and checked for road
-ahead (:mod:`uavpatrol.models.road_edges`). One function, used by the simulator patrols,
+ahead (:mod:`uavpatrol.policy.road_edges`). One function, used by the simulator patrols,
 the runtime's policy and ``uavpatrol bench control``; :class:`ModelPolicy` is that function
 as the policy both the simulator patrols and the flight runtime fly.
 
@@ -21,7 +21,7 @@ import numpy as np
 from uavpatrol.data.preprocess import preprocess_frames
 from uavpatrol.models.decode import Prediction
 from uavpatrol.models.mixture import Mixture
-from uavpatrol.models.road_edges import EdgeRefinementConfig, refine_prediction
+from uavpatrol.policy.road_edges import EdgeRefinementConfig, refine_prediction
 
 
 def mirror_average(prediction: Prediction, mirrored: Prediction) -> Prediction:
@@ -57,7 +57,7 @@ class ModelPolicy:
     """A trained network as a flight policy: :func:`flight_prediction` on each camera frame.
 
     ``predictor``: a :class:`uavpatrol.models.predictor.Predictor`; ``edges``: the road-edge
-    refinement of its near-straight directions (:mod:`uavpatrol.models.road_edges`), None
+    refinement of its near-straight directions (:mod:`uavpatrol.policy.road_edges`), None
     for the network's own answer; ``name``: what reports call it (default: the model's
     name). The network sees only the image, so ``predict`` ignores the second argument
     (the camera pose in the simulator patrols, the telemetry in the flight runtime), which

@@ -107,3 +107,39 @@ class OraclePolicy:
         beyond = np.nonzero(dist >= BRANCH_HEADING_M)[0]
         target = pts[beyond[0]] if len(beyond) else pts[-1]
         return math.atan2(target[1] - pts[0][1], target[0] - pts[0][0])
+
+
+class TelemetryOraclePolicy:
+    """The oracle at the pose the drone REPORTS (its telemetry), so it flies over any link:
+    the reference a link is checked with before a trained model exists."""
+
+    name = "oracle"
+
+    def __init__(self, oracle: OraclePolicy):
+        self.oracle = oracle
+
+    def predict(self, image_bgr: np.ndarray, telemetry=None) -> Prediction:
+        if telemetry is None:
+            raise ValueError("the oracle policy needs the drone's telemetry (position and heading)")
+        return self.oracle.predict(telemetry.x_m, telemetry.y_m, telemetry.yaw_rad)
+
+
+class TruthPolicy:
+    """Perfect perception in the simulator: the oracle at the camera's TRUE pose, read from
+    the env it flies in (:meth:`fly_in`), not from the noisy telemetry; a bench's ceiling."""
+
+    name = "oracle"
+
+    def __init__(self, oracle: OraclePolicy):
+        self.oracle = oracle
+        self.env = None
+
+    def fly_in(self, env) -> None:
+        """Read the true pose from ``env`` (a :class:`uavpatrol.sim.env.PatrolEnv`) from now on."""
+        self.env = env
+
+    def predict(self, image_bgr: np.ndarray, telemetry=None) -> Prediction:
+        if self.env is None:
+            raise RuntimeError("the truth oracle flies only in a simulator patrol (run_patrol gives it the env)")
+        pose = self.env.pose
+        return self.oracle.predict(pose.x_m, pose.y_m, pose.yaw_rad)
