@@ -147,7 +147,7 @@ class ControllerConfig:
     of a junction whose branches are ~40 deg apart read the neighbouring branch as its
     road. Tuning worlds 900-939 / 940-979: routes completed 30 / 25 of 40 without the
     hold, 32 / 28 at 6 s; 2 s and 4 s held less (30, 32 / 27); 8 s (with a 4 m lead) the
-    same as 6 s. The oracle completes all 80 with it. 12 s (session 13, with
+    same as 6 s. The oracle completes all 80 with it. 12 s (2026-12-14, with
     ``turn_hold_translation_weight`` 0): where a 2-4 m path forks off a wide road at
     30-50 deg, the wide road stays in view for ~80 m and the network, handed back the
     drone after 6 s (~35 m), centred on it again; tuning worlds 900-979 under three

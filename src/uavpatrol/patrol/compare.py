@@ -2,7 +2,7 @@
 
 Why: a change to the controller or the network rarely moves a route-completion rate by
 more than chance does; it completes some patrols the other misses and misses some the
-other completes (docs/benchmarks.md, sessions 12-15: 7 either way out of 240 for
+other completes (docs/history.md, 2026-12-14: 7 either way out of 240 for
 variants whose totals differ by one). Comparing totals hides that; pairing the patrols
 (same world, same GPS-noise draw) shows which ones changed, and the exact McNemar test
 says how likely so lopsided a split of the changed ones is if the two were equally good.

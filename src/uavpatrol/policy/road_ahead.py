@@ -8,7 +8,7 @@ road ahead ends, a branch to the side appears. On tuning worlds 900-979 (two fre
 of GPS noise, 160 patrols) 14 of the 30 failed patrols left the route at such a junction,
 11 far from any junction (at sharp corners, in the five looked at); a controller
 that flies on straight for 10 m whenever the road ahead drops out fixed 15 and broke 15
-others, at the corners (docs/benchmarks.md, session 11). The frame tells the two apart:
+others, at the corners (docs/history.md, 2026-12-13). The frame tells the two apart:
 along the strip of ground straight ahead of the drone a junction shows pavement (grey:
 asphalt, concrete, paths), a corner the verge, a field or trees.
 
@@ -20,7 +20,7 @@ as the pavement reaches from the drone without a gap: from the first strip of
 ``gap_length_fraction`` of the corridor's length whose rows are each less than
 ``gap_max_paved`` paved on, nothing counts. Why the gap: where a road ends in a paved cap
 at a corner, a grey roof or car park beyond a strip of grass filled the corridor as a road
-going on would (tuning worlds 814, 834, 835; docs/benchmarks.md, session 22).
+going on would (tuning worlds 814, 834, 835; docs/history.md, 2026-12-15).
 :func:`check_road_ahead` adds a component straight ahead (direction 0) with weight ``weight`` to a mixture that has
 no candidate near straight (relative density above ``candidate_threshold`` nowhere within
 ``max_direction``) when at least ``min_fraction`` of the corridor is paved; the other

@@ -63,7 +63,7 @@ class RecordingSpec:
     """The labeler's minimum walker motion of a pair [px at 1920 px width]
     (:class:`uavpatrol.labeling.pipeline.LabelConfig`; 20, the paper's, ~0.9 m at 60 m).
     Larger values label each frame with the direction to where the walker is further on
-    (~91 px: 4 m at 60 m), a label that looks ahead at corners (docs/benchmarks.md, session 16)."""
+    (~91 px: 4 m at 60 m), a label that looks ahead at corners (docs/history.md, 2026-12-14)."""
 
     def __post_init__(self):
         if self.frames < 30:
