@@ -94,3 +94,23 @@ def test_corner_instructions_point_along_the_road_after_each_sharp_corner_of_the
     assert corner.label == "corner 1"
     assert corner_instructions(route, roads, min_turn_rad=math.radians(15))[1].yaw_rad == pytest.approx(
         math.radians(70))                                 # node 2 counts at 15 deg: 20 deg right of north
+
+
+def test_the_search_finds_a_route_where_random_draws_are_not_tried(network):
+    route = generate_route(network, 5, attempts=0)
+    assert len(route.instructions) == 3 and route.length_m == 1000.0
+    assert [j.instruction for j in route.junctions if j.instruction is not None] == [0, 1, 2]
+    assert route.junctions[-1].arc_m <= 1000.0 - 60.0
+    assert generate_route(network, 5, attempts=0) == route
+
+
+def test_no_route_says_what_the_network_holds():
+    from tests.sim.networks import cross_network
+
+    with pytest.raises(ValueError) as err:
+        generate_route(cross_network(), 0, length_m=1000.0, turns=1)
+    assert str(err.value) == (
+        "no 1000 m route with 1 junction instructions (searched every start road) in the network "
+        "(4 roads, 400 m, 1 junctions): routes with 1 instructions reach at most 185 m, routes of 1000 m hold "
+        "at most 0 (dead ends, turns over 110 deg and crossings without a clear way on end the others); "
+        "try --route-length 150 or --turns 0")

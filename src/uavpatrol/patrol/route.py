@@ -3,7 +3,11 @@
 A route is a start pose on a road and the roads flown after it (``legs``), cut at
 ``length_m``. At every junction crossed the route goes the clearly straightest way unless
 it carries an instruction there (a map instruction: the junction's position and the
-heading of the branch to take). Pure: no file access (the CLI reads and writes the JSON).
+heading of the branch to take). :func:`generate_route` first draws random routes; where
+none of them holds (a real town's streets, where most crossings are not straight), it
+searches every start road and every choice at every junction, and where no route exists
+it says what the network holds instead. Pure: no file access (the CLI reads and writes
+the JSON).
 
 Route JSON (``route.json``, format ``uavpatrol-route/1``)::
 
@@ -44,6 +48,14 @@ DISTINCT_RAD = math.radians(30)
 """A branch is asked for only if it lies this far from every other (directions seen clip at 90 deg)."""
 MIN_RADIUS_M = 25.0
 SAMPLE_M = 2.0
+END_CLEAR_M = 60.0
+"""A route never ends within this [m] after a junction: its end would not say whether it was taken."""
+SEARCH_START_ROAD_M = 30.0
+"""The search starts routes on roads at least this long [m], ..."""
+SEARCH_START_ARC_M = 15.0
+"""... this far [m] (or a third of the road) along them."""
+SEARCH_STEPS = 60000
+"""Junction and bend choices the search tries in all before it gives up."""
 JUNCTION_PLACEMENT_M = 8.0
 """A map instruction's point farther than this [m] from every junction is reported."""
 
@@ -137,18 +149,21 @@ def generate_route(roads: RoadNetwork, seed: int, length_m: float = 1000.0, turn
     """A route of ``length_m`` with exactly ``turns`` junction instructions, deterministic per ``seed``.
 
     Each instruction's zone radius is ``radius_m`` or less, so that no earlier junction of
-    the route lies inside it. Raises ValueError when no such route exists in ``attempts`` tries.
+    the route lies inside it. ``attempts`` random routes are drawn first, then every start
+    road and every choice is searched (:data:`SEARCH_STEPS` choices at most). Raises
+    ValueError, one line saying what the network holds instead, when no such route exists.
     """
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x0C0FFEE]))
     long_roads = [r.id for r in roads.roads if r.length_m >= 60.0]
-    if not long_roads:
-        raise ValueError("the world has no road of 60 m or more to start a route on")
-    for _ in range(attempts):
+    for _ in range(attempts if long_roads else 0):
         route = _try_route(roads, rng, long_roads, length_m, turns, radius_m, p_turn)
         if route is not None:
             return route
-    raise ValueError(f"no {length_m:.0f} m route with {turns} junction instructions found in {attempts} tries; "
-                     "try another world or a shorter route")
+    search = _RouteSearch(roads, rng, length_m, turns, radius_m)
+    route = search.run()
+    if route is not None:
+        return route
+    raise ValueError(search.why_not())
 
 
 def _try_route(roads, rng, long_roads, length_m, turns, radius_m, p_turn) -> Route | None:
@@ -211,10 +226,128 @@ def _try_route(roads, rng, long_roads, length_m, turns, radius_m, p_turn) -> Rou
     route = Route(tuple(float(v) for v in start), float(wrap_angle_rad(start_yaw)), float(k), tuple(legs),
                   (0.0, 0.0), float(length_m), tuple(instructions), tuple(junctions))
     line = route.polyline(roads)
-    if junctions and junctions[-1].arc_m > length_m - 60.0:
+    if junctions and junctions[-1].arc_m > length_m - END_CLEAR_M:
         return None  # the route would end in a junction: its end would not say whether it was taken
     return Route(route.start_m, route.start_yaw_rad, route.start_arc_m, route.legs,
                  tuple(float(v) for v in line[-1]), route.length_m, route.instructions, route.junctions)
+
+
+class _RouteSearch:
+    """Depth-first search for a route: every start road (in a seeded order, both ways), and at
+    every junction every choice the route rules allow (straight on where it is clear, each
+    branch that can be asked for while instructions are left), keeping what blocked it."""
+
+    def __init__(self, roads: RoadNetwork, rng, length_m: float, turns: int, radius_m: float):
+        self.roads, self.rng, self.length_m, self.turns, self.radius_m = roads, rng, length_m, turns, radius_m
+        self.steps = 0
+        self.longest_m = 0.0
+        """The longest partial route with all its instructions that the search flew [m]."""
+        self.most_turns = 0
+        """The most instructions a route of the full length held."""
+
+    def run(self) -> Route | None:
+        starts = [(r.id, forward) for r in self.roads.roads if r.length_m >= SEARCH_START_ROAD_M
+                  for forward in (True, False)]
+        self.starts = len(starts)
+        for k in self.rng.permutation(len(starts)):
+            if self.steps >= SEARCH_STEPS:
+                return None
+            road_id, forward = starts[int(k)]
+            road = self.roads.road(road_id)
+            pts = leg_points(self.roads, road_id, forward)
+            start_arc = min(SEARCH_START_ARC_M, road.length_m / 3)
+            line = resample(pts, 1.0)
+            j = min(int(round(start_arc)), len(line) - 2)
+            self.start = (tuple(float(v) for v in line[j]), math.atan2(*(line[j + 1] - line[j])[::-1]), float(j))
+            node = road.end_node if forward else road.start_node
+            found = self._extend(node, _heading_along(pts[::-1], 5.0) + math.pi, road.length_m - j,
+                                 [(road_id, forward)], {road_id}, [], [])
+            if found is not None:
+                return found
+        return None
+
+    def _extend(self, node, arrive_yaw, arc, legs, used, junctions, instructions) -> Route | None:
+        if len(instructions) == self.turns:
+            self.longest_m = max(self.longest_m, min(arc, self.length_m))
+        if arc >= self.length_m:
+            self.most_turns = max(self.most_turns, len(instructions))
+            if len(instructions) < self.turns or (junctions and junctions[-1].arc_m > self.length_m - END_CLEAR_M):
+                return None
+            return self._route(legs, junctions, instructions)
+        self.steps += 1
+        if self.steps > SEARCH_STEPS:
+            return None
+        roads = self.roads
+        branches = [b for b in roads.branches(node) if b.road_id not in used]
+        if roads.degree(node) == 1 or not branches:
+            return None
+        dev = [float(wrap_angle_rad(b.heading_rad - arrive_yaw)) for b in branches]
+        order = np.argsort(np.abs(dev))
+        choices: list[tuple[int, bool]] = []  # (branch index, with an instruction)
+        if roads.degree(node) >= 3:
+            clear = abs(dev[order[0]]) <= STRAIGHT_MAX_RAD and (
+                len(order) == 1 or abs(dev[order[1]]) >= abs(dev[order[0]]) + STRAIGHT_MARGIN_RAD)
+            if len(instructions) < self.turns:
+                seen = np.clip(dev, -math.pi / 2, math.pi / 2)
+                choices += [(i, True) for i in range(len(branches)) if abs(dev[i]) <= MAX_TURN_RAD
+                            and (not clear or i != order[0])
+                            and all(abs(seen[i] - seen[j]) >= DISTINCT_RAD for j in range(len(branches)) if j != i)]
+                self.rng.shuffle(choices)
+            if clear:
+                choices.insert(int(self.rng.integers(0, len(choices) + 1)), (int(order[0]), False))
+        elif abs(dev[order[0]]) <= MAX_TURN_RAD:
+            choices = [(int(order[0]), False)]
+        for i, asked in choices:
+            take = branches[i]
+            take_pts = leg_points(roads, take.road_id, take.from_start)
+            new_instructions = instructions
+            here = roads.nodes[node]
+            if asked:
+                radius = min([self.radius_m] + [0.8 * math.dist(here, roads.nodes[j.node]) for j in junctions])
+                if radius < MIN_RADIUS_M:
+                    continue
+                yaw = _heading_along(take_pts, 15.0)
+                new_instructions = instructions + [Instruction(
+                    yaw_rad=yaw, point_m=tuple(here), radius_m=round(radius, 1),
+                    label=f"{_turn_word(yaw - arrive_yaw)} at junction {node}")]
+            new_junctions = junctions + [Junction(int(node), round(arc, 2), len(instructions) if asked else None)] \
+                if roads.degree(node) >= 3 else junctions
+            found = self._extend(take.other_node, _heading_along(take_pts[::-1], 5.0) + math.pi,
+                                 arc + roads.road(take.road_id).length_m, legs + [(take.road_id, take.from_start)],
+                                 used | {take.road_id}, new_junctions, new_instructions)
+            if found is not None or self.steps > SEARCH_STEPS:
+                return found
+        return None
+
+    def _route(self, legs, junctions, instructions) -> Route:
+        start, yaw, start_arc = self.start
+        route = Route(start, float(wrap_angle_rad(yaw)), start_arc, tuple(legs), (0.0, 0.0), float(self.length_m),
+                      tuple(instructions), tuple(junctions))
+        end = route.polyline(self.roads)[-1]
+        return Route(route.start_m, route.start_yaw_rad, route.start_arc_m, route.legs,
+                     tuple(float(v) for v in end), route.length_m, route.instructions, route.junctions)
+
+    def why_not(self) -> str:
+        """One line: what was asked, what the network holds instead, what to try."""
+        roads = self.roads
+        asked = f"no {self.length_m:.0f} m route with {self.turns} junction instructions"
+        if not self.starts:
+            return (f"{asked}: no road is {SEARCH_START_ROAD_M:.0f} m long or more to start on "
+                    f"({len(roads.roads)} roads, {roads.total_length_m:.0f} m in all); give a larger road file")
+        searched = ("searched every start road" if self.steps <= SEARCH_STEPS
+                    else f"gave up after {SEARCH_STEPS} choices")
+        network = (f"the network ({len(roads.roads)} roads, {roads.total_length_m:.0f} m, "
+                   f"{len(roads.junctions())} junctions)")
+        with_turns = (f"routes with {self.turns} instructions reach at most {self.longest_m:.0f} m"
+                      if self.longest_m > 0 else f"no route holds {self.turns} instructions")
+        holds = f"{network}: {with_turns}, routes of {self.length_m:.0f} m hold at most {self.most_turns}"
+        hint = []
+        if self.longest_m >= 100:
+            hint.append(f"--route-length {int(self.longest_m // 50 * 50)}")
+        if self.most_turns < self.turns:
+            hint.append(f"--turns {self.most_turns}")
+        return (f"{asked} ({searched}) in {holds} (dead ends, turns over {math.degrees(MAX_TURN_RAD):.0f} deg and "
+                f"crossings without a clear way on end the others); try {' or '.join(hint) or 'a larger road file'}")
 
 
 def corner_instructions(route: Route, roads: RoadNetwork,
