@@ -20,12 +20,8 @@ class Command:
     yaw_rate_rps: float = 0.0
 
     def as_tuple(self) -> tuple[float, float, float]:
-        """``(forward_mps, right_mps, yaw_rate_rps)``, the simulator env's action."""
+        """``(forward_mps, right_mps, yaw_rate_rps)``."""
         return (float(self.forward_mps), float(self.right_mps), float(self.yaw_rate_rps))
-
-    @property
-    def is_zero(self) -> bool:
-        return self.forward_mps == 0.0 and self.right_mps == 0.0 and self.yaw_rate_rps == 0.0
 
 
 HOLD = Command()

@@ -1,6 +1,6 @@
 """The paper's Table I metrics on predicted and labelled directions and translations. Pure numpy.
 
-Protocol (REFERENCE.md "Evaluation protocol", paper section IV.B), with the choices the
+Protocol (paper section IV.B and the authors' evaluation script), with the choices the
 paper leaves open made explicit:
 
 Candidates

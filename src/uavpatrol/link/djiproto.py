@@ -1,6 +1,6 @@
 """The authors' DJI-app protocol: JSON messages in Java ``writeUTF`` frames. Pure codecs.
 
-Two TCP connections (``../shared/REFERENCE.md``):
+Two TCP connections (as in the authors' published Android app and Qt station):
 
 - station -> app, the app listens on port :data:`APP_COMMAND_PORT` (6665): mission messages
   ``{"mission": 0}`` take off; ``{"mission": 1, "altitude", "way_point_num", "0Lat",

@@ -21,7 +21,7 @@ from uavpatrol.models.mixture import DEFAULT_SIGMA
 
 @dataclass(frozen=True)
 class UAVPatrolNetConfig:
-    """Explicit build arguments. Defaults are the authors' (REFERENCE.md)."""
+    """Explicit build arguments. Defaults are those of the authors' published Keras code."""
 
     components: int = 3
     sigma: float = DEFAULT_SIGMA

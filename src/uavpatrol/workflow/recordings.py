@@ -16,10 +16,9 @@ from __future__ import annotations
 
 import math
 import os
-import shutil
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from uavpatrol.errors import UserError
@@ -221,11 +220,3 @@ def _quiet_worker() -> None:
     import cv2
 
     cv2.setNumThreads(1)
-
-
-def remove_recording(root, spec: RecordingSpec) -> None:
-    shutil.rmtree(Path(root) / spec.name, ignore_errors=True)
-
-
-def spec_dict(spec: RecordingSpec) -> dict:
-    return asdict(spec)
