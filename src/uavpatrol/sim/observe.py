@@ -26,6 +26,7 @@ from tqdm import tqdm
 import uavpatrol
 from uavpatrol.fileio import atomic_output_dir, atomic_write_json, atomic_write_text
 from uavpatrol.geometry.camera import CameraIntrinsics
+from uavpatrol.sim.looks import Look, LookConfig
 from uavpatrol.sim.navigator import LEAD_TARGETS, Navigator, NavigatorConfig, legs_from_nodes
 from uavpatrol.sim.photometric import Photometric, PhotometricConfig, motion_blur_kernel
 from uavpatrol.sim.render import render_frame
@@ -96,6 +97,8 @@ class ObservationConfig:
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     navigator: NavigatorConfig = field(default_factory=NavigatorConfig)
     photometric: PhotometricConfig = field(default_factory=PhotometricConfig)
+    look: LookConfig | None = None
+    """Domain randomisation of the recording's look (:mod:`uavpatrol.sim.looks`), drawn once; None: none."""
     route: tuple[int, ...] = ()
     """Node ids the navigator walks first (random turns after them)."""
     junction_lead_m: tuple[float, float] | None = None
@@ -130,10 +133,12 @@ class ObservationConfig:
 
 
 def footage(world, config: ObservationConfig) -> Iterator[tuple[np.ndarray, FrameTruth]]:
-    """Yield ``(frame_bgr (H, W, 3) uint8, truth)`` for each frame. The walk, the flight and the
-    camera effects draw on separate random streams: switching effects off changes only the pixels."""
+    """Yield ``(frame_bgr (H, W, 3) uint8, truth)`` for each frame. The walk, the flight, the
+    camera effects and the look draw on separate random streams: switching effects or the look
+    off changes only the pixels."""
     intrinsics, dt = config.intrinsics, 1.0 / config.fps
-    walk_rng, tracker_rng, camera_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(config.seed).spawn(3))
+    walk_rng, tracker_rng, camera_rng, look_rng = (
+        np.random.default_rng(s) for s in np.random.SeedSequence(config.seed).spawn(4))
     navigator = Navigator(world.roads, config.navigator, walk_rng, route=config.route,
                           junction_lead_m=config.junction_lead_m, lead_into=config.lead_into)
     drone = TrackingDrone(intrinsics, config.tracker, tracker_rng, navigator.state)
@@ -148,6 +153,8 @@ def footage(world, config: ObservationConfig) -> Iterator[tuple[np.ndarray, Fram
                 pose = _swung(pose, fault, index * dt, ground_width_m)
         return pose
 
+    look = None if config.look is None else Look(config.look, look_rng, intrinsics.width_px, intrinsics.height_px,
+                                                  navigator.state.position_m)
     pose, walker = drone.pose, navigator.state
     for index in range(config.frames):
         if index + 1 < config.frames:
@@ -158,7 +165,7 @@ def footage(world, config: ObservationConfig) -> Iterator[tuple[np.ndarray, Fram
         else:
             next_pose = next_walker = None
             truth = frame_truth(intrinsics, world.roads, index, index * dt, filmed(pose, index), walker)
-        frame = render_frame(world, intrinsics, filmed(pose, index), walker, effects, dt)
+        frame = render_frame(world, intrinsics, filmed(pose, index), walker, effects, dt, look)
         for fault in config.faults:
             if fault.kind == "blur" and fault.weight(index * dt):
                 frame = cv2.filter2D(frame, -1, motion_blur_kernel(fault.strength * config.width_px / 1920.0,
@@ -207,6 +214,7 @@ def observation_meta(world, config: ObservationConfig) -> dict:
         "tracker": dataclasses.asdict(config.tracker),
         "navigator": dataclasses.asdict(config.navigator),
         "photometric": dataclasses.asdict(config.photometric),
+        "look": None if config.look is None else dataclasses.asdict(config.look),
         "faults": [dataclasses.asdict(f) for f in config.faults],
         "video": {"file": "video.mp4", "codec": "h264", "crf": config.crf, "preset": config.preset},
         "truth_columns": TRUTH_COLUMNS,

@@ -12,6 +12,8 @@ import numpy as np
 
 from uavpatrol.geometry.camera import CameraIntrinsics, CameraPose, image_from_ground
 from uavpatrol.geometry.homography import apply_homography
+from uavpatrol.sim.ground import footprint_m
+from uavpatrol.sim.looks import Look
 from uavpatrol.sim.navigator import NavigatorState, board_squares_world_m, figure_world_m
 from uavpatrol.sim.photometric import Photometric
 
@@ -42,15 +44,19 @@ def draw_navigator(frame_bgr: np.ndarray, intrinsics: CameraIntrinsics, pose: Ca
 
 
 def render_frame(world, intrinsics: CameraIntrinsics, pose: CameraPose, navigator: NavigatorState | None = None,
-                 photometric: Photometric | None = None, dt_s: float = 0.0) -> np.ndarray:
+                 photometric: Photometric | None = None, dt_s: float = 0.0, look: Look | None = None) -> np.ndarray:
     """The frame ``(height_px, width_px, 3)`` uint8 BGR seen from ``pose``.
 
     ``world`` is a :class:`uavpatrol.sim.world.World` (its view is a new array, drawn on in
-    place); ``photometric`` (stateful) advances by ``dt_s`` seconds per frame.
+    place); ``look`` (domain randomisation: colour, shadows, haze, vignetting) applies to the
+    scene with the navigator, then ``photometric`` (stateful) advances by ``dt_s`` seconds per frame.
     """
-    frame = world.render_view(image_from_ground(intrinsics, pose), intrinsics.width_px, intrinsics.height_px)
+    homography = image_from_ground(intrinsics, pose)
+    frame = world.render_view(homography, intrinsics.width_px, intrinsics.height_px)
     if navigator is not None:
         draw_navigator(frame, intrinsics, pose, navigator)
+    if look is not None:
+        frame = look.apply(frame, homography, footprint_m(homography, intrinsics.width_px, intrinsics.height_px))
     if photometric is not None:
         frame = photometric.apply(frame, dt_s)
     return frame
