@@ -43,7 +43,7 @@ def test_known_mixture_gives_known_candidate_and_target():
     assert cand.mean_density == pytest.approx(0.6948646, abs=1e-6)
     assert lone_component_mean_density(0.3) == pytest.approx(0.7101718, abs=1e-6)
     assert confidence(cand, 0.3) == pytest.approx(0.9626809, abs=1e-6)
-    target = patrol_target(cand, 0.125, 1.0, ControllerConfig())
+    target = patrol_target(cand, 0.125, ControllerConfig())
     assert target.forward_mps == pytest.approx(8.0 * (0.2 + 0.8 * 0.9626809), abs=1e-5)  # 7.76116
     assert target.yaw_rate_rps == pytest.approx(0.6 * 0.2020202 * math.pi / 2)  # 0.190400 rad/s, left
     assert target.right_mps == pytest.approx(1.5)  # 12 m/s per unit translation x 0.125
@@ -99,26 +99,16 @@ def test_without_instruction_the_straightest_is_picked():
     assert choose_candidate([], None) is None
 
 
-def test_equally_straight_candidates_go_to_the_more_confident_one():
-    """A sharp bend seen at +-70 deg (0.778), the left twice as heavy: a hair apart from straight
-    (the grid is symmetric, so exactly as far), the right one came first; within the tie margin
-    the more confident left one is taken. A road 0.3 off straight is not a tie at 0.1."""
+def test_equally_straight_candidates_go_to_the_first_in_grid_order():
+    """A sharp bend seen at +-70 deg (0.778): exactly as far from straight either way (the grid
+    is symmetric), so the first one in grid order, the right one, is taken without an
+    instruction; an instruction decides."""
     bend = Mixture(np.array([2 / 3, 1 / 3, 0.0]), np.array([0.778, -0.778, 0.0]))
     right, left = candidates(bend, 0.3)
     assert right.direction == pytest.approx(-left.direction) and left.mean_density > right.mean_density
     assert choose_candidate([right, left], None) is right
-    assert choose_candidate([right, left], None, tie=0.1) is left
-    assert choose_candidate([right, left], -0.9, tie=0.1) is right  # an instruction still decides
-    fork = Mixture(np.array([0.4, 0.6, 0.0]), np.array([0.0, 0.3, -0.9]))
-    straight, side = candidates(fork, 0.3)
-    assert side.mean_density > straight.mean_density
-    assert choose_candidate([straight, side], None, tie=0.1) is straight
-    assert choose_candidate([straight, side], None, tie=0.35) is side
-    # the controller uses ControllerConfig.straightest_tie
-    assert step_with(patrolling(ControllerConfig(straightest_tie=0.1)), bend).chosen.direction == (
-        pytest.approx(left.direction))
-    assert step_with(patrolling(ControllerConfig(straightest_tie=0.0)), bend).chosen.direction == (
-        pytest.approx(right.direction))
+    assert choose_candidate([right, left], 0.9) is left
+    assert step_with(patrolling(), bend).chosen.direction == pytest.approx(right.direction)
 
 
 def test_no_candidate_stops_forward_motion_but_keeps_centring():
@@ -129,18 +119,25 @@ def test_no_candidate_stops_forward_motion_but_keeps_centring():
     assert out.command.as_tuple() == pytest.approx((0.0, -1.2, 0.0))
 
 
-def test_slows_in_a_zone_until_the_instructed_branch_is_seen():
+def test_keeps_its_speed_in_a_zone_before_the_instructed_branch_is_seen():
     config = ControllerConfig(speed_smoothing=0.0, cruise_speed_mps=4.0, max_forward_accel_mps2=50.0,
-                              branch_hidden_speed_fraction=0.5, turn_at_point=False)
+                              turn_at_point=False)
     full = 4.0 * (0.2 + 0.8 * 0.9626809)
     plain = patrolling(config)
     assert step_with(plain, LONE).command.forward_mps == pytest.approx(full, abs=1e-5)
     zoned = patrolling(config)
     zoned.handle(Instruction(turn_rad=math.pi / 2, point_m=(0.0, 30.0)))
-    assert step_with(zoned, LONE).command.forward_mps == pytest.approx(full / 2, abs=1e-5)
+    assert step_with(zoned, LONE).command.forward_mps == pytest.approx(full, abs=1e-5)
     seen = patrolling(config)
     seen.handle(Instruction(turn_rad=math.pi / 2, point_m=(0.0, 30.0)))
     assert step_with(seen, SIDE_T).chosen.direction == pytest.approx(0.899, abs=1e-3)
+
+
+def test_a_retired_controller_key_reads_at_its_neutral_value_only():
+    """An earlier flight log's header names keys the controller no longer has."""
+    assert ControllerConfig.from_dict({"straightest_tie": 0.0, "branch_hidden_speed_fraction": 1.0}) == ControllerConfig()
+    with pytest.raises(ValueError, match="straightest_tie is gone"):
+        ControllerConfig.from_dict({"straightest_tie": 0.1})
 
 
 @pytest.mark.parametrize("age_s,holds", [(0.29, False), (0.31, True), (5.0, True)])

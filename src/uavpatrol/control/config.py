@@ -17,6 +17,10 @@ PAPER_MAX_YAW_RATE_RPS = math.pi / 2
 PAPER_MAX_LATERAL_MPS = 3.0
 
 
+RETIRED_KEYS = {"straightest_tie": 0.0, "branch_hidden_speed_fraction": 1.0}
+"""Keys earlier controllers had, with the value at which they changed nothing."""
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     """Constants of :class:`uavpatrol.control.controller.PatrolController`.
@@ -37,16 +41,6 @@ class ControllerConfig:
     candidate_threshold: float = 0.3
     """Relative density a run of grid points must exceed to be a candidate direction."""
 
-    straightest_tie: float = 0.0
-    """Without an instruction, candidates within this (normalised direction, 0.1 = 9 deg)
-    of the straightest count as equally straight and the most confident one (largest mean
-    relative density) is taken, rather than the one a hair straighter: at a sharp bend the
-    network can show the road and a weaker mirror image of it on the other side, equally
-    far from straight (tuning world 947: +-70 deg at a left bend; the drone took the right).
-    0 (off): at 0.1, 227 of 240 tuning patrols against 226 (one patrol more, none fewer);
-    947 still fails in every draw, since the weaker image grows as the drone overshoots the
-    bend, so the margin stays off until something uses it."""
-
     # --- heading speed ------------------------------------------------------------------
     cruise_speed_mps: float = 8.0
     """Forward speed [m/s] for a fully confident candidate (mean relative density 1)."""
@@ -54,11 +48,6 @@ class ControllerConfig:
     """Fraction of cruise speed for a candidate barely above the threshold (slow when unsure)."""
     speed_smoothing: float = 0.9
     """Weight of the previous speed in the low-pass: new = s * old + (1 - s) * target."""
-    branch_hidden_speed_fraction: float = 1.0
-    """Speed factor inside a map instruction's zone while its branch is not yet a candidate.
-    1 (no slowdown) since turns wait for the instruction's point: at 0.5 the drone spent a
-    third of every patrol creeping through the zones (tuning worlds 900-939: direction
-    score 93.4 % at 0.5, 94.2 % at 1)."""
 
     # --- steering ---------------------------------------------------------------------------
     yaw_gain_per_s: float = 0.6
@@ -203,11 +192,9 @@ class ControllerConfig:
         check("stale_prediction_s", 0 < self.stale_prediction_s <= 5, "in (0, 5] s")
         check("grid_points", isinstance(self.grid_points, int) and self.grid_points >= 3, "an integer >= 3")
         check("candidate_threshold", 0 < self.candidate_threshold < 1, "in (0, 1)")
-        check("straightest_tie", 0 <= self.straightest_tie <= 1, "in [0, 1]")
         check("cruise_speed_mps", 0 < self.cruise_speed_mps <= self.max_forward_mps, "in (0, max_forward_mps]")
         check("min_speed_fraction", 0 <= self.min_speed_fraction <= 1, "in [0, 1]")
         check("speed_smoothing", 0 <= self.speed_smoothing < 1, "in [0, 1)")
-        check("branch_hidden_speed_fraction", 0 < self.branch_hidden_speed_fraction <= 1, "in (0, 1]")
         check("yaw_gain_per_s", self.yaw_gain_per_s > 0, "positive")
         check("turn_yaw_gain_per_s", self.turn_yaw_gain_per_s > 0, "positive")
         check("turn_speed_mps", 0 < self.turn_speed_mps <= self.max_forward_mps, "in (0, max_forward_mps]")
@@ -260,7 +247,13 @@ class ControllerConfig:
 
     @classmethod
     def from_dict(cls, values: dict) -> "ControllerConfig":
-        """A config from a dict; ValueError names an unknown key."""
+        """A config from a dict (a ``--controller`` file, a flight log's header); ValueError
+        names an unknown key. A key of :data:`RETIRED_KEYS` is taken at the value the
+        controller flies without it (an earlier flight log replays) and refused otherwise."""
+        values = dict(values)
+        for key, value in RETIRED_KEYS.items():
+            if key in values and values.pop(key) != value:
+                raise ValueError(f"controller config: {key} is gone (the controller flies as with {value})")
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(values) - known)
         if unknown:

@@ -14,8 +14,7 @@ Per control period (10 Hz) while patrolling:
    (for an instruction that gives a heading, not a plain left/right);
 3. commands: yaw rate = ``yaw_gain_per_s`` (``turn_yaw_gain_per_s`` during a committed
    turn) x the chosen direction's angle; forward speed from the chosen run's mean density
-   (slow when unsure; at most ``turn_speed_mps`` in a turn; times
-   ``branch_hidden_speed_fraction`` in a zone whose branch is not yet seen), low-passed 0.9
+   (slow when unsure; at most ``turn_speed_mps`` in a turn), low-passed 0.9
    old + 0.1 new; lateral speed = ``lateral_gain_mps`` x the predicted translation (while a
    turn's heading is held: x ``turn_hold_translation_weight``, plus
    ``turn_hold_line_gain_mps_per_m`` x how far the instruction's line lies aside of the
@@ -58,16 +57,8 @@ class ControlStep:
     notes: tuple[str, ...] = ()
 
 
-def choose_candidate(cands, desired_direction: float | None, tie: float = 0.0) -> Candidate | None:
-    """The candidate closest to ``desired_direction``, or the straightest without one; None if none.
-
-    Without a desired direction, candidates within ``tie`` (normalised direction) of the
-    straightest count as equally straight, and the most confident of them (largest mean
-    relative density) is taken."""
-    if desired_direction is None and tie > 0.0 and cands:
-        straightest = min(abs(c.direction) for c in cands)
-        near = [c for c in cands if abs(c.direction) <= straightest + tie]
-        return max(near, key=lambda c: (c.mean_density, -abs(c.direction)))
+def choose_candidate(cands, desired_direction: float | None) -> Candidate | None:
+    """The candidate closest to ``desired_direction``, or the straightest without one; None if none."""
     target = 0.0 if desired_direction is None else float(desired_direction)
     return min(cands, key=lambda c: (abs(c.direction - target), abs(c.direction)), default=None)
 
@@ -109,8 +100,8 @@ def confidence(candidate: Candidate, threshold: float) -> float:
     return min(1.0, max(0.0, (candidate.mean_density - threshold) / (top - threshold)))
 
 
-def patrol_target(chosen: Candidate | None, translation: float, speed_factor: float,
-                  config: ControllerConfig, turning: bool = False) -> Command:
+def patrol_target(chosen: Candidate | None, translation: float, config: ControllerConfig,
+                  turning: bool = False) -> Command:
     """The command the network asks for, before smoothing and limits.
 
     ``translation`` None (a model without a translation output, e.g. DroNet) gives no
@@ -124,7 +115,6 @@ def patrol_target(chosen: Candidate | None, translation: float, speed_factor: fl
     speed = config.cruise_speed_mps * (config.min_speed_fraction + (1 - config.min_speed_fraction) * sure)
     gain = config.turn_yaw_gain_per_s if turning else config.yaw_gain_per_s
     yaw = gain * chosen.direction * DIRECTION_FULL_SCALE_RAD
-    speed *= speed_factor
     return Command(min(speed, config.turn_speed_mps) if turning else speed, right, yaw)
 
 
@@ -249,20 +239,15 @@ class PatrolController:
         # soon as it enters the view (up to ~20 m ahead), and taking it then cuts the corner.
         early = (near_turn and cfg.turn_at_point and guidance.ahead_m is not None
                  and guidance.ahead_m > cfg.map_turn_lead_m and self._commit is None)
-        chosen = choose_candidate(cands, None if early else desired, cfg.straightest_tie)
+        chosen = choose_candidate(cands, None if early else desired)
         chosen = self._committed_turn(telemetry, guidance, chosen, near_turn)
         if self._commit is None and self._hold is not None:
             chosen = self._held_turn(telemetry, guidance, cands, chosen)
-        factor = 1.0
-        if guidance.in_map_zone and guidance.desired_direction is not None:
-            match = cfg.instruction_match_rad / DIRECTION_FULL_SCALE_RAD
-            if not any(abs(c.direction - guidance.desired_direction) <= match for c in cands):
-                factor = cfg.branch_hidden_speed_fraction
         holding = self._commit is None and self._hold is not None
         translation = prediction.translation
         if holding and translation is not None:
             translation = cfg.turn_hold_translation_weight * translation
-        target = patrol_target(chosen, translation, factor, cfg, turning=self._commit is not None)
+        target = patrol_target(chosen, translation, cfg, turning=self._commit is not None)
         if holding and cfg.turn_hold_line_gain_mps_per_m > 0:
             target = Command(target.forward_mps, target.right_mps + self._hold_line_right_mps(telemetry),
                              target.yaw_rate_rps)
