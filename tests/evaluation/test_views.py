@@ -13,6 +13,7 @@ from uavpatrol.evaluation.views import (
 )
 from uavpatrol.geometry.camera import CameraIntrinsics, CameraPose, project_ground_points
 from uavpatrol.geometry.view import flight_view
+from uavpatrol.sim.looks import LookConfig
 from uavpatrol.sim.orthophoto import utm_to_lat_lon
 from uavpatrol.sim.roads import Road, RoadNetwork
 from uavpatrol.sim.world import load_world
@@ -68,7 +69,7 @@ def photo_world(tmp_path):
 
 def test_views_of_a_photo_world_are_a_test_folder(tmp_path, photo_world):
     config = ViewsConfig(walks=3, views_per_walk=4, altitude_m=(40.0, 45.0), junction_share=1.0,
-                         junction_lead_m=(5.0, 10.0), seed=3)
+                         junction_lead_m=(5.0, 10.0), hfov_deg=(60.0, 80.0), look=LookConfig(), seed=3)
     count = write_views(photo_world, config, tmp_path / "views", progress=False)
     with open(tmp_path / "views" / "labels.csv", newline="") as f:
         rows = list(csv.DictReader(f))
@@ -83,6 +84,8 @@ def test_views_of_a_photo_world_are_a_test_folder(tmp_path, photo_world):
     again = write_views(photo_world, config, tmp_path / "again", progress=False)
     assert again == count and (tmp_path / "again" / "labels.csv").read_text() == \
         (tmp_path / "views" / "labels.csv").read_text()
+    meta = json.loads((tmp_path / "views" / "meta.json").read_text())
+    assert meta["views"] == count and meta["config"]["look"]["greyscale_chance"] == LookConfig().greyscale_chance
 
 
 def test_views_config_refuses_bad_ranges():

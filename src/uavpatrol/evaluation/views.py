@@ -5,7 +5,7 @@ The views are what the network sees in flight: the band of the camera frame cut 
 resized to 400x100. Walks of the simulator's navigator give places along the roads (and
 into junctions: a share of the walks starts a few metres before one); every
 ``view_every_s`` a camera is put there at flight geometry: altitude and pitch drawn per
-walk (40-100 m, 0-30 deg from nadir by default), yaw off the walking direction by up to
+walk (40-100 m, 0-30 deg from nadir by default; the field of view too, if given a range), yaw off the walking direction by up to
 ``max_yaw_error_deg`` and the band's bottom centre off the walker by up to
 ``max_offset_frac`` of the band's half width on the ground, both drawn per view. The
 labels are exact, from the road centre lines: the walker's road at its point nearest to
@@ -23,6 +23,7 @@ in the view (:mod:`uavpatrol.evaluation.branches`), for ``uavpatrol branch-recal
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import math
 from dataclasses import dataclass
@@ -38,6 +39,7 @@ from uavpatrol.geometry.camera import CameraIntrinsics, CameraPose, ground_from_
 from uavpatrol.geometry.conventions import direction_from_displacement, translation_label, wrap_angle_rad
 from uavpatrol.geometry.homography import apply_homography
 from uavpatrol.geometry.view import ViewRect, flight_view
+from uavpatrol.sim.looks import Look, LookConfig
 from uavpatrol.sim.navigator import Navigator, NavigatorConfig
 from uavpatrol.sim.photometric import Photometric, PhotometricConfig
 from uavpatrol.sim.render import render_frame
@@ -67,10 +69,13 @@ class ViewsConfig:
     junction_lead_m: tuple[float, float] = (2.0, 25.0)
     width_px: int = 1920
     height_px: int = 1080
-    hfov_deg: float = 70.0
+    hfov_deg: tuple[float, float] = (70.0, 70.0)
+    """Horizontal field of view, drawn per walk (the focal length)."""
     camera_effects: bool = False
     """The simulator's exposure, noise, blur and compression (:mod:`uavpatrol.sim.photometric`), advanced
     from view to view."""
+    look: LookConfig | None = None
+    """Domain randomisation of each walk's look (:mod:`uavpatrol.sim.looks`); None: none."""
     seed: int = 0
 
     def __post_init__(self):
@@ -82,13 +87,12 @@ class ViewsConfig:
         if not (0.0 <= self.junction_share <= 1.0 and 0.0 <= self.max_offset_frac <= 1.0):
             raise ValueError(f"junction_share and max_offset_frac must lie in [0, 1], got "
                              f"{self.junction_share}, {self.max_offset_frac}")
+        if not 1.0 < self.hfov_deg[0] <= self.hfov_deg[1] < 170.0:
+            raise ValueError(f"hfov_deg must be an ordered range inside (1, 170), got {self.hfov_deg}")
         if not (self.view_every_s > 0 and 0 < self.walk_step_s <= self.view_every_s and self.max_yaw_error_deg >= 0):
             raise ValueError("view_every_s and walk_step_s must be positive (step <= view interval), "
                              "max_yaw_error_deg >= 0")
 
-    @property
-    def intrinsics(self) -> CameraIntrinsics:
-        return CameraIntrinsics.from_hfov(self.width_px, self.height_px, self.hfov_deg)
 
 
 @dataclass(frozen=True)
@@ -157,18 +161,22 @@ def _fmt(value: float, decimals: int = 6) -> str:
 
 def walk_views(world, config: ViewsConfig, walk: int) -> list[tuple[np.ndarray, dict]]:
     """``[(view (100, 400, 3) uint8 BGR, labels.csv row without "image")]`` of walk number ``walk``."""
-    walk_rng, pose_rng, camera_rng = (
-        np.random.default_rng(s) for s in np.random.SeedSequence([config.seed, walk]).spawn(3))
+    walk_rng, pose_rng, camera_rng, look_rng = (
+        np.random.default_rng(s) for s in np.random.SeedSequence([config.seed, walk]).spawn(4))
     altitude = float(pose_rng.uniform(*config.altitude_m))
     pitch = math.radians(float(pose_rng.uniform(*config.pitch_deg)))
     into_junction = pose_rng.random() < config.junction_share and bool(world.roads.junctions())
     navigator = Navigator(world.roads, NavigatorConfig(), walk_rng,
                           junction_lead_m=config.junction_lead_m if into_junction else None)
-    intrinsics = config.intrinsics
+    lo, hi = config.hfov_deg
+    hfov = lo if lo == hi else float(pose_rng.uniform(lo, hi))
+    intrinsics = CameraIntrinsics.from_hfov(config.width_px, config.height_px, hfov)
     rect = flight_view(config.width_px, config.height_px)
     effects = (Photometric(PhotometricConfig(), camera_rng, config.width_px, config.height_px)
                if config.camera_effects else None)
-    half_width_m = altitude / math.cos(pitch) * math.tan(math.radians(config.hfov_deg) / 2)
+    look = None if config.look is None else Look(config.look, look_rng, config.width_px, config.height_px,
+                                                  navigator.state.position_m)
+    half_width_m = altitude / math.cos(pitch) * math.tan(math.radians(hfov) / 2)
     steps = max(1, round(config.view_every_s / config.walk_step_s))
     out = []
     for index in range(config.views_per_walk):
@@ -180,7 +188,7 @@ def walk_views(world, config: ViewsConfig, walk: int) -> list[tuple[np.ndarray, 
         pose = flight_pose(target, yaw, altitude, pitch)
         if _band_covered(world, intrinsics, pose, rect):
             labels = flight_view_labels(world.roads, intrinsics, pose, rect, walker.position_m, walker.heading_rad)
-            frame = render_frame(world, intrinsics, pose, None, effects, config.view_every_s)
+            frame = render_frame(world, intrinsics, pose, None, effects, config.view_every_s, look)
             ahead = junction_ahead(world.roads, labels.ground_point_m, walker.heading_rad)
             near = ahead.degree >= 3 and BEFORE_JUNCTION_M[0] <= ahead.distance_m <= BEFORE_JUNCTION_M[1]
             branches = visible_branch_directions(world.roads, ahead, intrinsics, pose, rect) if near else []
@@ -216,5 +224,5 @@ def write_views(world, config: ViewsConfig, out_dir, progress: bool = True) -> i
         writer.writerows(rows)
         atomic_write_text(tmp / "labels.csv", text.getvalue())
         atomic_write_json(tmp / "meta.json", {"world": world.to_meta(), "views": len(rows),
-                                              "config": {k: getattr(config, k) for k in config.__dataclass_fields__}})
+                                              "config": dataclasses.asdict(config)})
     return len(rows)
