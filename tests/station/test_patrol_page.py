@@ -18,7 +18,7 @@ WORLD = 3
 
 @pytest.fixture(scope="module")
 def patrols():
-    return SimulatedPatrols(models=("oracle",), map_size_px=1024)
+    return SimulatedPatrols(models=("oracle",), worlds=(WORLD,), map_size_px=1024)
 
 
 @pytest.fixture

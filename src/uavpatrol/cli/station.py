@@ -52,7 +52,7 @@ def run(args) -> int:
     from uavpatrol.station.maps import map_from_image, map_from_tiles
     from uavpatrol.station.simulated import SimulatedPatrols
 
-    patrols = SimulatedPatrols(models=config.models)
+    patrols = SimulatedPatrols(models=config.models, worlds=config.worlds)
     if args.map_image:
         if not args.map_extent:
             raise UserError("--map-image needs --map-extent WEST,SOUTH,EAST,NORTH (metres of the world frame)")

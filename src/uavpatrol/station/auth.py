@@ -9,8 +9,12 @@ but loopback, so the token is what stands between a passer-by and the drone):
 - When a token is configured, every control action (HTTP or WebSocket) must present it;
   without it HTTP answers 401, with a wrong one 403, and a WebSocket is closed with
   :data:`WS_CLOSE_UNAUTHORISED` / :data:`WS_CLOSE_FORBIDDEN`. Watching stays open.
+- Every request must name the station's own address in its ``Host``: the IP address and
+  port the connection arrived at (or ``localhost`` on loopback). Any other name is answered
+  421 (a WebSocket is refused before its handshake), so a DNS-rebinding page at
+  ``evil.example`` that resolves to 127.0.0.1 reaches nothing (:func:`host_allowed`).
 - Browsers let any web page open a WebSocket to 127.0.0.1, so requests whose ``Origin``
-  is not the station's own host are refused whatever the token (no cross-site steering).
+  is not the station's own address are refused whatever the token (no cross-site steering).
 """
 
 from __future__ import annotations
@@ -39,6 +43,43 @@ def is_loopback_host(host: str) -> bool:
         return ipaddress.ip_address(host.strip("[]")).is_loopback
     except ValueError:
         return False
+
+
+def split_host(host_header: str) -> tuple[str, int | None] | None:
+    """``(host, port)`` of a ``Host`` header (port None when absent; IPv6 without brackets),
+    or None when it is not HOST[:PORT]."""
+    text = host_header.strip().lower()
+    if text.startswith("["):
+        host, sep, rest = text[1:].partition("]")
+        if not sep or (rest and not rest.startswith(":")):
+            return None
+        port_text = rest[1:] if rest else ""
+    else:
+        host, _, port_text = text.partition(":") if text.count(":") == 1 else (text, "", "")
+    if not host or (port_text and not port_text.isdigit()):
+        return None
+    return host, int(port_text) if port_text else None
+
+
+def host_allowed(host_header: str | None, local_address: tuple[str, int] | None) -> bool:
+    """True when a request's ``Host`` names the address the connection arrived at
+    (``local_address`` = (IP, port) of this end of the socket): that IP, or ``localhost``
+    when it is a loopback one, and that port (80 when the header names none)."""
+    if not host_header or local_address is None:
+        return False
+    parsed = split_host(host_header)
+    if parsed is None:
+        return False
+    host, port = parsed
+    local_ip, local_port = local_address[0].lower(), int(local_address[1])
+    if (80 if port is None else port) != local_port:
+        return False
+    if host == "localhost":
+        return is_loopback_host(local_ip)
+    try:
+        return ipaddress.ip_address(host) == ipaddress.ip_address(local_ip)
+    except ValueError:
+        return False  # a name: only an attacker's DNS makes one point here
 
 
 def new_token() -> str:

@@ -40,6 +40,8 @@ FRAME_BACKLOG = 3
 """A page with more than this many unsent messages gets no new camera frame."""
 HELLO_TIMEOUT_S = 5.0
 SCORE_PERIOD_S = 0.5
+SLOW_TYPES = frozenset({"patrol_start", "patrol_stop"})
+"""Page messages handled in a worker thread (:meth:`Hub.handle_async`)."""
 
 
 class Page:
@@ -272,7 +274,15 @@ class Hub:
                 page.closing = True
                 await _close(page.ws, auth.WS_CLOSE_UNAUTHORISED, "control needs the station token")
                 return
-            page.offer(self.handle(msg))
+            page.offer(await self.handle_async(msg))
+
+    async def handle_async(self, msg: dict) -> str:
+        """:meth:`handle` on the event loop, except for starting and stopping a patrol (a
+        world to load, threads to join: seconds), which run in a worker thread so that no
+        page and no flight message waits for them."""
+        if msg["type"] in SLOW_TYPES:
+            return await asyncio.to_thread(self.handle, msg)
+        return self.handle(msg)
 
     def handle(self, msg: dict) -> str:
         """Carry out one validated page message; returns the reply for that page."""

@@ -120,7 +120,7 @@ def parse_client_message(raw: str | bytes) -> dict:
     """Validate one page message; returns a new dict with ``type`` and typed fields.
 
     Raises :class:`ProtocolError` for an oversized message (> MAX_CLIENT_MESSAGE_BYTES),
-    bad JSON, a non-object, an unknown type, a missing, unknown, mistyped or
+    bad JSON (nested too deeply included), a non-object, an unknown type, a missing, unknown, mistyped or
     out-of-range field.
     """
     size = len(raw.encode("utf-8") if isinstance(raw, str) else raw)
@@ -130,6 +130,8 @@ def parse_client_message(raw: str | bytes) -> dict:
         msg = json.loads(raw)
     except (ValueError, UnicodeDecodeError) as exc:
         raise ProtocolError(f"message is not valid JSON ({exc})") from None
+    except RecursionError:
+        raise ProtocolError("message is nested too deeply to be a station message") from None
     if not isinstance(msg, dict):
         raise ProtocolError("message must be a JSON object")
     msg_type = msg.get("type")

@@ -10,7 +10,11 @@ Routes
     ``/ws``                  the page's WebSocket (:meth:`uavpatrol.station.hub.Hub.serve`)
 
 Every response carries a Content-Security-Policy that allows only this origin (plus the
-tile server when one is configured): the page loads nothing from the internet.
+tile server when one is configured): the page loads nothing from the internet. A request
+whose ``Host`` is not the station's own address (:func:`uavpatrol.station.auth.host_allowed`)
+gets 421 and a WebSocket is refused before its handshake (DNS rebinding); a control body
+is refused (413) from its ``Content-Length`` before it is read, and a body without one is
+read only up to :data:`MAX_CLIENT_MESSAGE_BYTES`.
 """
 
 from __future__ import annotations
@@ -41,6 +45,21 @@ def content_security_policy(tile_origin: str | None) -> str:
             f"img-src {img}; connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; form-action 'none'")
 
 
+async def _bounded_body(request: Request, max_bytes: int) -> bytes | None:
+    """The request body, or None when it is longer than ``max_bytes``: judged from its
+    ``Content-Length`` without reading a byte, else by reading at most ``max_bytes + 1``."""
+    declared = request.headers.get("content-length")
+    if declared is not None and (not declared.strip().isdigit() or int(declared) > max_bytes):
+        return None
+    chunks, size = [], 0
+    async for chunk in request.stream():
+        size += len(chunk)
+        if size > max_bytes:
+            return None
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
 def build_app(hub: Hub) -> Starlette:
     """The ASGI app serving ``hub``'s page, map, API and WebSocket."""
 
@@ -65,8 +84,8 @@ def build_app(hub: Hub) -> Starlette:
             message = "control needs the station token" if verdict == 401 else "wrong token"
             return JSONResponse({"ok": False, "message": message}, verdict,
                                 headers={"WWW-Authenticate": "Bearer"} if verdict == 401 else None)
-        body = await request.body()
-        if len(body) > MAX_CLIENT_MESSAGE_BYTES:
+        body = await _bounded_body(request, MAX_CLIENT_MESSAGE_BYTES)
+        if body is None:
             return JSONResponse({"ok": False, "message": f"body larger than {MAX_CLIENT_MESSAGE_BYTES} bytes"}, 413)
         try:
             msg = parse_client_message(body)
@@ -74,7 +93,7 @@ def build_app(hub: Hub) -> Starlette:
             return JSONResponse({"ok": False, "message": str(exc)}, 400)
         if msg["type"] not in CONTROL_TYPES:
             return JSONResponse({"ok": False, "message": f"{msg['type']} is not a control message"}, 400)
-        reply = json.loads(hub.handle(msg))
+        reply = json.loads(await hub.handle_async(msg))
         return JSONResponse(reply, 200 if reply["ok"] else 409)
 
     @asynccontextmanager
@@ -95,6 +114,17 @@ def build_app(hub: Hub) -> Starlette:
     ], lifespan=lifespan)
 
     async def security_headers(scope, receive, send):
+        if scope["type"] in ("http", "websocket"):
+            headers = dict(scope.get("headers") or [])
+            host = headers.get(b"host", b"").decode("latin-1")
+            if not auth.host_allowed(host, scope.get("server")):
+                if scope["type"] == "websocket":
+                    await receive()  # websocket.connect; a close before accept is an HTTP 403
+                    await send({"type": "websocket.close", "code": 1008})
+                else:
+                    await Response(f"this station does not answer for host {host[:100]!r}; open it at its own "
+                                   "address (the URL it printed)", 421)(scope, receive, send)
+                return
         if scope["type"] != "http":
             await app_inner(scope, receive, send)
             return

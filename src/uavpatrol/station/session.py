@@ -81,6 +81,7 @@ class Mission:
         self.patrol = None
         self.on_change = lambda what: None
         self._lock = threading.RLock()
+        self._starting = False
         self._instructions: dict[int, MapInstruction] = {}
         self._next_id = 1
 
@@ -199,20 +200,36 @@ class Mission:
     def _patrol_start(self, msg) -> tuple[bool, str]:
         if self.patrol_starter is None:
             return False, "this station follows an external flight; it cannot start a patrol"
+        if msg["world"] not in self.worlds:  # never a path a client names: only what the station offers
+            return False, (f"world {str(msg['world'])[:60]!r} is not offered by this station; choose one of "
+                           f"{', '.join(map(str, self.worlds))}")
+        if msg["model"] not in self.models:
+            return False, (f"model {msg['model'][:60]!r} is not offered by this station; choose one of "
+                           f"{', '.join(self.models)}")
         with self._lock:
-            if self.patrol is not None and self.patrol.running:
+            if self._starting or (self.patrol is not None and self.patrol.running):
                 return False, "a patrol is already running; stop it first"
-            try:
-                patrol = self.patrol_starter(world=msg["world"], model=msg["model"], altitude_m=msg["altitude_m"],
-                                             instructions=[i.instruction() for i in self._instructions.values()])
-            except (ValueError, UserError) as exc:
-                return False, f"could not start the patrol: {exc}"
-            except Exception as exc:  # noqa: BLE001 - the page must hear why; the traceback goes to the log
-                log.exception("starting a simulated patrol failed")
-                return False, f"could not start the patrol: {type(exc).__name__}: {exc}"
+            self._starting = True
+            sent = dict(self._instructions)
+            instructions = [i.instruction() for i in sent.values()]
+        try:  # seconds (a world to load): without the lock, so the page's views and inputs go on
+            patrol = self.patrol_starter(world=msg["world"], model=msg["model"], altitude_m=msg["altitude_m"],
+                                         instructions=instructions)
+        except (ValueError, UserError) as exc:
+            return False, f"could not start the patrol: {exc}"
+        except Exception as exc:  # noqa: BLE001 - the page must hear why; the traceback goes to the log
+            log.exception("starting a simulated patrol failed")
+            return False, f"could not start the patrol: {type(exc).__name__}: {exc}"
+        finally:
+            with self._lock:
+                self._starting = False
+        with self._lock:
             self.patrol = patrol
             self.bus = patrol.bus
             self._instructions = {k: replace(v, status="pending") for k, v in self._instructions.items()}
+            if {k: v.instruction() for k, v in sent.items()} != {
+                    k: v.instruction() for k, v in self._instructions.items()}:
+                self._resend_all()  # placed, moved or deleted while the patrol was starting
             map_changed = patrol.map is not None and patrol.map is not self.map
             if map_changed:
                 self.map = patrol.map
@@ -226,7 +243,7 @@ class Mission:
             patrol = self.patrol
             if patrol is None or not patrol.running:
                 return False, "no patrol is running"
-            patrol.stop()
+        patrol.stop()  # joins its threads (seconds): without the lock
         self.on_change("session")
         return True, "patrol stopped"
 

@@ -18,6 +18,7 @@ the loop publishes ``instruction`` messages on the patrol's bus, which the hub f
 
 from __future__ import annotations
 
+import collections
 import threading
 from dataclasses import dataclass
 
@@ -31,6 +32,8 @@ from uavpatrol.station.launch import live_preview
 from uavpatrol.station.maps import MapView, map_from_world
 
 MAP_SIZE_PX = 2048
+MAX_CACHED_WORLDS = 4
+"""Worlds (and their maps) kept loaded at once; the least recently used goes first."""
 
 
 @dataclass
@@ -69,32 +72,47 @@ class SimulatedPatrol:
 
 
 class SimulatedPatrols:
-    """Starts simulated patrols for the page; worlds and their maps are cached."""
+    """Starts simulated patrols for the page over the ``worlds`` it was given (seeds or road
+    files; no other is ever opened); at most :data:`MAX_CACHED_WORLDS` stay loaded."""
 
-    def __init__(self, models: tuple = ("oracle",), map_size_px: int = MAP_SIZE_PX, seed: int = 0):
+    def __init__(self, models: tuple = ("oracle",), worlds: tuple = (0,), map_size_px: int = MAP_SIZE_PX,
+                 seed: int = 0):
         self.models = tuple(models)
+        self.worlds = tuple(worlds)
         self.seed = seed
         """Seeds the simulator: start road, GPS noise, camera effects."""
         self.map_size_px = map_size_px
-        self._worlds: dict = {}
-        self._maps: dict = {}
+        self._loaded: collections.OrderedDict = collections.OrderedDict()
+        """spec -> (world, map view), most recently used last."""
+        self._revision = 0
         self._lock = threading.Lock()
 
-    def world(self, spec):
+    def _load(self, spec):
         from uavpatrol.sim.world import load_world
 
+        if spec not in self.worlds:
+            raise ValueError(f"world {str(spec)[:60]!r} is not offered by this station; choose one of "
+                             f"{', '.join(map(str, self.worlds))}")
         with self._lock:
-            if spec not in self._worlds:
-                self._worlds[spec] = load_world(spec)
-            return self._worlds[spec]
+            if spec in self._loaded:
+                self._loaded.move_to_end(spec)
+                return self._loaded[spec]
+            world = load_world(spec)
+            self._revision += 1
+            entry = (world, map_from_world(world, revision=self._revision, max_size_px=self.map_size_px))
+            self._loaded[spec] = entry
+            while len(self._loaded) > MAX_CACHED_WORLDS:
+                self._loaded.popitem(last=False)
+            return entry
+
+    def world(self, spec):
+        """World ``spec`` (one of :attr:`worlds`); ValueError for another, UserError if it cannot load."""
+        return self._load(spec)[0]
 
     def map_of(self, spec) -> MapView:
-        """The top-down map of world ``spec`` (a seed or a road file); UserError if it cannot load."""
-        world = self.world(spec)
-        with self._lock:
-            if spec not in self._maps:
-                self._maps[spec] = map_from_world(world, revision=len(self._maps), max_size_px=self.map_size_px)
-            return self._maps[spec]
+        """The top-down map of world ``spec`` (one of :attr:`worlds`); ValueError for another,
+        UserError if it cannot load."""
+        return self._load(spec)[1]
 
     def policy(self, model: str, world):
         """The policy named ``model``, as ``uavpatrol fly`` loads it (one ONNX thread: the

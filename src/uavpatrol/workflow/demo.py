@@ -126,7 +126,7 @@ def _station(config: DemoConfig, model: Path, steps: Steps) -> None:
 
     steps.start("ground station")
     station = StationConfig(port=config.station_port, worlds=(config.patrol_world,), models=("oracle", str(model)))
-    patrols = SimulatedPatrols(models=station.models)
+    patrols = SimulatedPatrols(models=station.models, worlds=station.worlds)
     hub = build_station(station, map_view=patrols.map_of(config.patrol_world), patrol_starter=patrols.start)
     print(f"  open http://127.0.0.1:{config.station_port}/ and press Start; Ctrl-C ends the demo", flush=True)
     serve_forever(hub, "127.0.0.1", config.station_port)
