@@ -74,7 +74,7 @@ def test_a_geopackage_of_web_mercator_lines(tmp_path):
 
 
 def test_an_osmnx_graphml_street_graph(tmp_path):
-    # a two-way street is stored both ways; the lane has its geometry as WKT
+    # a two-way street is stored both ways; the lane has its geometry as WKT, from its far end
     nodes = {"1": STREET[0], "2": STREET[1], "3": STREET[2], "4": LANE[1]}
     keys = ('<key id="d0" for="graph" attr.name="crs"/><key id="d1" for="node" attr.name="x"/>'
             '<key id="d2" for="node" attr.name="y"/><key id="d3" for="edge" attr.name="highway"/>'
@@ -86,7 +86,7 @@ def test_an_osmnx_graphml_street_graph(tmp_path):
     for u, v in (("1", "2"), ("2", "1"), ("2", "3"), ("3", "2")):
         body += f'<edge source="{u}" target="{v}">{street}</edge>'
     body += ('<edge source="2" target="4"><data key="d3">[\'service\', \'residential\']</data>'
-             '<data key="d4">Lane</data><data key="d5">LINESTRING (8.001 47.0, 8.001 47.0005, 8.001 47.001)</data>'
+             '<data key="d4">Lane</data><data key="d5">LINESTRING (8.001 47.001, 8.001 47.0005, 8.001 47.0)</data>'
              '<data key="d6">True</data></edge>')
     path = tmp_path / "graph.graphml"
     path.write_text('<?xml version="1.0"?><graphml xmlns="http://graphml.graphdrawing.org/xmlns">' + keys
@@ -97,6 +97,8 @@ def test_an_osmnx_graphml_street_graph(tmp_path):
     assert kinds == ["T", "dead_end", "dead_end", "dead_end"]
     # the one-way service lane: 0.6 x its class's 4 m is below a lane, so one lane's 3.2 m
     assert sorted((r.name, r.width_m) for r in world.roads.roads) == [("Lane", 3.2), ("Street", 9.0), ("Street", 9.0)]
+    lane = next(r for r in world.roads.roads if r.name == "Lane")
+    assert lane.length_m == pytest.approx(111.17, abs=0.01)  # not there and back
 
 
 def test_wkb_and_geopackage_blobs():

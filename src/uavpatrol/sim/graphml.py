@@ -3,12 +3,13 @@
 Nodes carry ``x``, ``y`` in the graph's ``crs`` (WGS84 longitude/latitude, or a UTM
 projection when the graph was projected); edges carry OpenStreetMap tags (``highway``,
 ``oneway``, ``lanes``, ``name``, ``bridge``, ``junction``...) and, where the street is
-not straight, a ``geometry`` as WKT ``LINESTRING``. A two-way street is stored twice
+not straight, a ``geometry`` as WKT ``LINESTRING`` (from either end). A two-way street is stored twice
 (u -> v and v -> u, the same line reversed) and becomes one road.
 """
 
 from __future__ import annotations
 
+import math
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -60,6 +61,8 @@ def read_graphml(path, highways: tuple[str, ...] = DEFAULT_HIGHWAYS) -> tuple[Ro
             attrs = data(edge)
             u, v = edge.get("source"), edge.get("target")
             line = _wkt_line(attrs["geometry"]) if attrs.get("geometry") else [node_xy[u], node_xy[v]]
+            if math.dist(line[0], node_xy[u]) > math.dist(line[-1], node_xy[u]):
+                line = line[::-1]  # OSMnx may store an edge's geometry from v to u
             edges.append((u, v, line, attrs))
     except (KeyError, ValueError) as exc:
         raise UserError(f"{path} has a node without x/y or an edge with a bad geometry or end ({exc}); "
