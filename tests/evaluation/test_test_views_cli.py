@@ -18,7 +18,8 @@ def test_junction_views_of_a_held_out_world_and_their_branch_recall(tmp_path, ca
     printed = capsys.readouterr().out
     assert "| model |" in printed and "| UAVPatrolNet |" in printed
     recall = json.loads(report.read_text())
-    assert recall["threshold"] == 0.3 and recall["models"][0]["recall"]["all"]["frames"] >= 1
+    assert recall["threshold"] == 0.3 and [m["name"] for m in recall["models"]] == ["Straight, centred", "UAVPatrolNet"]
+    assert recall["models"][1]["recall"]["all"]["frames"] == recall["models"][0]["recall"]["all"]["frames"] >= 1
 
 
 def test_longmont_views_without_the_chips_say_how_to_install_them(tmp_path, capsys):

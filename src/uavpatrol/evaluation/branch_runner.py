@@ -18,7 +18,7 @@ from uavpatrol.data.dataset import LABELS_FILE
 from uavpatrol.errors import UserError
 from uavpatrol.evaluation.branches import branch_recall
 from uavpatrol.evaluation.metrics import Labels, direction_candidates
-from uavpatrol.evaluation.report import unique_names
+from uavpatrol.evaluation.report import CONSTANT_NAME, unique_names
 from uavpatrol.evaluation.runner import DEFAULT_BATCH_SIZE, load_predictor, predict_all
 from uavpatrol.evaluation.testset import TestSet, load_test_set
 
@@ -47,7 +47,8 @@ def read_branch_columns(folder) -> tuple[list[np.ndarray], list[int]]:
 
 def branch_recall_report(folders, model_paths, threshold: float | None = None, batch_size: int = DEFAULT_BATCH_SIZE,
                          progress: bool = True) -> dict:
-    """``{"threshold", "folders", "models": [{"name", "source", "recall": branch_recall(...)}]}``."""
+    """``{"threshold", "folders", "models": [{"name", "source", "recall": branch_recall(...)}]}``; the first
+    model is the constant answer (one candidate, straight ahead), what a network that sees no branch gets."""
     threshold = ControllerConfig().candidate_threshold if threshold is None else float(threshold)
     if not 0.0 < threshold < 1.0:
         raise UserError(f"the candidate threshold must lie in (0, 1), got {threshold}")
@@ -67,11 +68,13 @@ def branch_recall_report(folders, model_paths, threshold: float | None = None, b
     subset = TestSet(test_set.views[keep], Labels(labels.direction[keep], labels.translation[keep],
                                                   labels.road_width_frac[keep]), test_set.folders)
     predictions = predict_all(subset, predictors, batch_size, progress)
-    models = []
+    kept_branches, kept_degrees = [branches[i] for i in keep], [degrees[i] for i in keep]
+    models = [{"name": CONSTANT_NAME, "source": "constant",
+               "recall": branch_recall([np.zeros(1)] * len(keep), kept_branches, kept_degrees)}]
     for name, source, preds in zip(names, model_paths, predictions):
         cands = [direction_candidates(p.mixture, threshold) for p in preds]
         models.append({"name": name, "source": str(source),
-                       "recall": branch_recall(cands, [branches[i] for i in keep], [degrees[i] for i in keep])})
+                       "recall": branch_recall(cands, kept_branches, kept_degrees)})
     return {"threshold": threshold, "folders": [str(f) for f in folders], "models": models}
 
 
