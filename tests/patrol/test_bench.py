@@ -219,3 +219,27 @@ def test_a_failed_patrol_leaves_a_picture_of_where_it_left_the_route(tmp_path, c
     printed = capsys.readouterr().out
     assert f"pictures of the 1 failed patrols: {out}/runs/*/*-failed.jpg" in printed
     assert json.loads((out / "table.json").read_text())["failure_pictures"] == ["runs/procedural-901/oracle-failed.jpg"]
+
+
+def test_road_files_are_worlds_of_their_own_in_the_table(tmp_path):
+    s = summarise([report(0.9, 0.8, True, 3)])
+    table = table_markdown({"x": s}, [1000, 1001], road_files=["a/nyc.graphml", "b/streets.gpkg"])
+    assert table.startswith("Closed-loop patrols on 2 road files (nyc.graphml, streets.gpkg), 2 routes each "
+                            "(route seeds 1000-1001), routes of 1 km (or the longest of 900-500 m the file holds) "
+                            "with 3 instructions, 60 m, GPS noise on.")
+
+
+def test_a_file_without_a_500_m_route_says_why(tmp_path):
+    import json
+
+    from uavpatrol.patrol.bench import file_route
+    from uavpatrol.sim.world import load_world
+
+    # one crossing of two 300 m streets
+    lines = [[[8.0, 47.0], [8.002, 47.0], [8.004, 47.0]], [[8.002, 46.9987], [8.002, 47.0], [8.002, 47.0013]]]
+    path = tmp_path / "cross.geojson"
+    path.write_text(json.dumps({"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {}, "geometry": {"type": "LineString", "coordinates": c}} for c in lines]}))
+    with pytest.raises(UserError, match=r"world cross: no 500 m route with 3 junction instructions .* in the network "
+                                        r"\(4 roads, 593 m, 1 junctions\)"):
+        file_route(load_world(str(path)), 1000)

@@ -16,7 +16,9 @@ def register(subparsers) -> None:
                     "drone at 10 Hz along a route with junction instructions. Writes OUT/report.json, "
                     "track.csv, route.json, route.png and video.mp4 (Fig. 6 overlay).")
     parser.add_argument("--world", required=True, metavar="SEED_OR_FILE",
-                        help="world seed (0-999 train/tune, >= 1000 evaluation) or road file (.osm, .geojson)")
+                        help="world seed (0-999 train/tune, >= 1000 evaluation) or road file (.osm, .osm.pbf, "
+                             ".geojson, .shp, .gpkg, .graphml)")
+    _highways_argument(parser)
     parser.add_argument("--model", required=True, metavar="RUN_OR_FILE|oracle",
                         help="RUN folder, .pt checkpoint, .onnx export, or 'oracle'")
     parser.add_argument("--route", default="auto", metavar="FILE|auto",
@@ -49,7 +51,13 @@ def register(subparsers) -> None:
         "patrol-bench", help="UAVPatrolNet, the oracle and the baselines on the same held-out worlds",
         description="Fly every policy on WORLDS held-out worlds (seeds from 1000), 1 km routes with 3 "
                     "instructions, 60 m, GPS noise on; print and save the side-by-side table.")
-    bench.add_argument("--worlds", type=int, default=20, help="number of worlds (default 20)")
+    bench.add_argument("--worlds", type=int, default=20,
+                       help="number of worlds, or with --road-files routes per file (default 20)")
+    bench.add_argument("--road-files", nargs="+", default=None, metavar="FILE",
+                       help="fly routes over these road files (.osm, .osm.pbf, .geojson, .shp, .gpkg, .graphml) "
+                            "instead of procedural worlds: --worlds routes per file from route seed --first-seed, "
+                            "1 km each or the longest of 900-500 m the file holds")
+    _highways_argument(bench)
     bench.add_argument("--first-seed", type=int, default=1000, help="first world seed (default 1000, held out)")
     bench.add_argument("--tuning", action="store_true",
                        help="fly tuning worlds (seeds below 1000, e.g. --first-seed 900) instead of held-out ones")
@@ -91,6 +99,22 @@ def register(subparsers) -> None:
     compare.set_defaults(handler=run_compare)
 
 
+def _highways_argument(parser) -> None:
+    parser.add_argument("--highways", default="default", metavar="CLASSES",
+                        help="highway classes of a road file to patrol: 'default' (all but motorways and steps), "
+                             "'all', or a comma-separated list such as default,motorway or residential,service")
+
+
+def _highways(text: str) -> tuple[str, ...]:
+    from uavpatrol.errors import UserError
+    from uavpatrol.sim.road_import import parse_highways
+
+    try:
+        return parse_highways(text)
+    except ValueError as exc:
+        raise UserError(f"--highways: {exc}") from None
+
+
 def _env(args):
     from uavpatrol.sim.env import EnvConfig, GpsConfig
 
@@ -105,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
     from uavpatrol.cli.controller_file import load_controller_config
 
     controller = load_controller_config(args.controller) if args.controller else None
-    world = load_world(args.world)
+    world = load_world(args.world, highways=_highways(args.highways))
     report = patrol_to_folder(world, args.model, args.out, args.route, args.instructions, args.seed,
                               controller_config=controller, env_config=_env(args), video=not args.no_video,
                               map_px=args.map_px, threads=args.threads, progress=not args.no_progress,
@@ -134,7 +158,8 @@ def run_bench(args: argparse.Namespace) -> int:
     table = patrol_bench(parse_models(args.models), args.worlds, args.first_seed, args.out, threads=args.threads,
                          tuning=args.tuning, edge_refinement=args.edge_refinement,
                          noise_seeds=args.noise_seeds, jobs=args.jobs, controller=controller,
-                         first_noise_draw=args.first_noise_draw, corners=args.corner_instructions)
+                         first_noise_draw=args.first_noise_draw, corners=args.corner_instructions,
+                         road_files=args.road_files, highways=_highways(args.highways))
     print(table)
     print(f"written to {args.out}")
     failed = json.loads((args.out / "table.json").read_text())["failure_pictures"]

@@ -42,7 +42,11 @@ def register(subparsers) -> None:
 
 def _world_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world", default="0",
-                        help="world seed (0-999 train/tune, >= 1000 evaluation) or road file (.osm, .osm.pbf, .geojson)")
+                        help="world seed (0-999 train/tune, >= 1000 evaluation) or road file (.osm, .osm.pbf, "
+                             ".geojson, .shp, .gpkg, .graphml)")
+    parser.add_argument("--highways", default="default", metavar="CLASSES",
+                        help="highway classes of a road file: 'default' (all but motorways and steps), 'all', "
+                             "or a comma-separated list such as default,motorway")
     parser.add_argument("--orthophoto", help="GeoTIFF or PNG used as the ground (with a road file)")
     parser.add_argument("--gsd", type=float, help="ground sample distance [m/px] of a PNG orthophoto")
 
@@ -58,7 +62,13 @@ def _route(text: str | None) -> tuple[int, ...]:
 
 def _load_world(args):
     from uavpatrol.sim.world import load_world
-    return load_world(args.world, orthophoto=args.orthophoto, gsd_m=args.gsd)
+    from uavpatrol.sim.road_import import parse_highways
+
+    try:
+        highways = parse_highways(args.highways)
+    except ValueError as exc:
+        raise UserError(f"--highways: {exc}") from None
+    return load_world(args.world, orthophoto=args.orthophoto, gsd_m=args.gsd, highways=highways)
 
 
 def observation_config(args):

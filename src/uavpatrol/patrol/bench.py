@@ -8,6 +8,12 @@ networks with the road-edge refinement of :mod:`uavpatrol.policy.road_edges` unl
 ``OUT/runs/<world>/<policy>.json`` (each patrol's report), ``OUT/table.md`` and
 ``OUT/table.json``.
 
+Road files (``road_files``: OpenStreetMap, GeoJSON, shapefile, GeoPackage, OSMnx GraphML)
+are worlds too: each file gets ``worlds`` routes, one per route seed from ``first_seed``,
+each 1 km with 3 junction instructions or, where the file holds none that long, the
+longest of 900, 800 ... 500 m it holds (:func:`file_route`); their reports go to
+``OUT/runs/<file>-route<seed>/``.
+
 ``--noise-seeds K`` flies every route K times, each under its own draw of GPS noise
 (:func:`flight_seed`): one draw per route decides a route's outcome by luck more often
 than one would think (the shipped controller, tuned on the first draw of tuning worlds
@@ -34,12 +40,15 @@ from uavpatrol.patrol.route import corner_instructions
 from uavpatrol.patrol.session import fly, load_route
 from uavpatrol.policy.loading import ORACLE, load_policy
 from uavpatrol.sim.env import EnvConfig
+from uavpatrol.sim.road_import import DEFAULT_HIGHWAYS
 
 PAPER_ROWS = [("paper: UAVPatrolNet (real flight)", 0.866, 0.807), ("paper: pilot, one month", 0.881, 0.833)]
 
 
 HELD_OUT_FIRST_SEED = 1000
 """World seeds from here up are held out: never trained or tuned on."""
+FILE_ROUTE_LENGTHS_M = (1000.0, 900.0, 800.0, 700.0, 600.0, 500.0)
+"""Route lengths tried on a road file, longest first (:func:`file_route`)."""
 NOISE_SEED_STRIDE = 100003
 """Flight seeds of a route's later GPS-noise draws step by this prime (:func:`flight_seed`)."""
 
@@ -119,13 +128,22 @@ def summarise(reports: list[dict]) -> dict:
 
 
 def table_markdown(summary: dict[str, dict], worlds: list[int], noise_seeds: int = 1, first_draw: int = 0,
-                   corners: bool = False) -> str:
-    kind = "held-out" if worlds[0] >= HELD_OUT_FIRST_SEED else "tuning"
+                   corners: bool = False, road_files: list[str] | None = None) -> str:
+    """The bench's table; ``worlds`` are the world seeds, or with ``road_files`` the route seeds of each file."""
     which = f" {first_draw}-{first_draw + noise_seeds - 1}" if first_draw > 0 else ""
-    draws = (f" x {noise_seeds} draws{which} of GPS noise ({len(worlds) * noise_seeds} patrols per policy)"
+    routes = len(worlds) * len(road_files or [None])
+    draws = (f" x {noise_seeds} draws{which} of GPS noise ({routes * noise_seeds} patrols per policy)"
              if noise_seeds > 1 else (f", GPS-noise draw {first_draw}" if first_draw > 0 else ""))
-    lines = [f"Closed-loop patrols on {len(worlds)} {kind} worlds (seeds {worlds[0]}-{worlds[-1]}){draws}, "
-             "1 km routes with 3 instructions" + (" (and one on every sharp corner of the route)" if corners else "")
+    if road_files:
+        where = (f"Closed-loop patrols on {len(road_files)} road file{'s' if len(road_files) > 1 else ''} "
+                 f"({', '.join(Path(f).name for f in road_files)}), {len(worlds)} routes each "
+                 f"(route seeds {worlds[0]}-{worlds[-1]}){draws}, routes of 1 km (or the longest of 900-500 m "
+                 "the file holds) with 3 instructions")
+    else:
+        kind = "held-out" if worlds[0] >= HELD_OUT_FIRST_SEED else "tuning"
+        where = (f"Closed-loop patrols on {len(worlds)} {kind} worlds (seeds {worlds[0]}-{worlds[-1]}){draws}, "
+                 "1 km routes with 3 instructions")
+    lines = [where + (" (and one on every sharp corner of the route)" if corners else "")
              + ", 60 m, GPS noise on.", "",
              "| policy | direction score | translation score | completed, every instruction followed | "
              "instructions followed | off road [s] | distance [m] |", "|---|---|---|---|---|---|---|"]
@@ -176,13 +194,38 @@ def file_stem(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "-", name).strip("-") or "policy"
 
 
-def _fly_world(task: tuple) -> tuple[str, list[tuple[str, dict]]]:
-    """Every policy variant on one world's route under one GPS-noise draw: (world name, [(row name, report)])."""
+def file_route(world, seed: int):
+    """The route of ``seed`` on an imported world: 1 km with 3 junction instructions, or the
+    longest of :data:`FILE_ROUTE_LENGTHS_M` the world holds; UserError (the shortest's
+    reason) when it holds none of 500 m."""
+    for length_m in FILE_ROUTE_LENGTHS_M:
+        try:
+            return load_route("auto", world, seed, length_m=length_m)
+        except UserError as exc:
+            reason = exc
+    raise reason
+
+
+_WORLDS: dict[tuple, object] = {}
+
+
+def _world(spec, highways: tuple[str, ...]):
+    """The world of a seed or road file, loaded once per process (a file's routes share it)."""
     from uavpatrol.sim.world import load_world
 
-    seed, noise_index, variants, threads, controller, corners = task
-    world = load_world(seed)
-    route = load_route("auto", world, seed)
+    key = (spec, highways)
+    if key not in _WORLDS:
+        _WORLDS.clear()
+        _WORLDS[key] = load_world(spec, highways=highways)
+    return _WORLDS[key]
+
+
+def _fly_world(task: tuple) -> tuple[str, list[tuple[str, dict]]]:
+    """Every policy variant on one world's route under one GPS-noise draw: (run folder name,
+    [(row name, report)]). ``world`` is a seed (the route's seed too) or a road file."""
+    world_spec, seed, noise_index, variants, threads, controller, corners, highways = task
+    world = _world(world_spec, highways)
+    route = load_route("auto", world, seed) if world.seed is not None else file_route(world, seed)
     instructions = list(route.instructions) + (list(corner_instructions(route, world.roads)) if corners else [])
     results = []
     for name, (spec, edges) in variants.items():
@@ -199,7 +242,7 @@ def _fly_world(task: tuple) -> tuple[str, list[tuple[str, dict]]]:
         report["model"] = {"name": name, "spec": spec, "edge_refinement": None if edges is None else edges.to_dict()}
         report["noise_index"] = noise_index
         results.append((name, report))
-    return world.name, results
+    return (world.name if world.seed is not None else f"{world.name}-route{seed}"), results
 
 
 def failure_picture(world, route, instructions, rows: list[dict], report: dict, name: str) -> bytes:
@@ -226,12 +269,15 @@ def _fly_task(task: tuple) -> tuple[tuple, tuple[str, list[tuple[str, dict]]]]:
 def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path, threads: int | None = None,
                  progress: bool = True, tuning: bool = False, edge_refinement: str = "on",
                  noise_seeds: int = 1, jobs: int = 1, controller: ControllerConfig | None = None,
-                 first_noise_draw: int = 0, corners: bool = False) -> str:
+                 first_noise_draw: int = 0, corners: bool = False, road_files: list[str] | None = None,
+                 highways: tuple[str, ...] = DEFAULT_HIGHWAYS) -> str:
     """Fly every model on every world (``noise_seeds`` times each, under as many draws of
     GPS noise from draw ``first_noise_draw`` on), ``jobs`` worlds at once, every flight with
     ``controller`` (the defaults when None); returns the markdown table (also written to ``out``).
     ``corners``: every route also gets a map instruction on each sharp corner it turns at
     (:func:`uavpatrol.patrol.route.corner_instructions`), besides its junction instructions.
+    ``road_files``: fly ``worlds`` routes on each of these files instead (route seeds from
+    ``first_seed``), over their roads of the ``highways`` classes.
 
     Seeds from :data:`HELD_OUT_FIRST_SEED` up are held out for evaluation; ``tuning``
     instead requires every seed to lie below it (worlds for tuning controllers and views).
@@ -246,16 +292,20 @@ def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path
         raise UserError(f"--first-noise-draw must be at least 0, got {first_noise_draw}")
     controller = controller or ControllerConfig()
     draws = list(range(first_noise_draw, first_noise_draw + noise_seeds))
-    if tuning and first_seed + worlds > HELD_OUT_FIRST_SEED:
+    if road_files:
+        pass  # a file's route seeds only draw its routes: which files tune and which evaluate is the user's
+    elif tuning and first_seed + worlds > HELD_OUT_FIRST_SEED:
         raise UserError(f"--tuning worlds must lie below seed {HELD_OUT_FIRST_SEED} (held out); "
                         f"seeds {first_seed}-{first_seed + worlds - 1} reach into them")
-    if not tuning and first_seed < HELD_OUT_FIRST_SEED:
+    elif not tuning and first_seed < HELD_OUT_FIRST_SEED:
         raise UserError(f"world seeds below {HELD_OUT_FIRST_SEED} are for training and tuning; use "
                         f"--first-seed >= {HELD_OUT_FIRST_SEED}, or --tuning to fly tuning worlds")
     variants = policy_variants(models, edge_refinement)
     out = Path(out)
     seeds = list(range(first_seed, first_seed + worlds))
-    tasks = [(seed, k, variants, threads, controller, corners) for k in draws for seed in seeds]
+    specs = [str(f) for f in road_files] if road_files else [None]
+    tasks = [(seed if spec is None else spec, seed, k, variants, threads, controller, corners, tuple(highways))
+             for k in draws for spec in specs for seed in seeds]
     bar = None
     if progress:
         from tqdm import tqdm
@@ -266,17 +316,17 @@ def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path
 
     def keep(task, world_and_results):
         world_name, results = world_and_results
-        flown[task[:2]] = results
+        flown[task[:3]] = results
         for name, report in results:
             picture = report.pop("failure_picture", None)
-            picture_path = out / "runs" / world_name / run_file_name(name, task[1]).replace(".json", "-failed.jpg")
+            picture_path = out / "runs" / world_name / run_file_name(name, task[2]).replace(".json", "-failed.jpg")
             if picture is not None:  # where the patrol left the route, beside its report
                 report["failure_picture"] = picture_path.name
                 atomic_write_bytes(picture_path, picture)
                 pictures.append(str(picture_path.relative_to(out)))
             else:
                 picture_path.unlink(missing_ok=True)  # an earlier run's, into the same folder
-            atomic_write_json(out / "runs" / world_name / run_file_name(name, task[1]), report)
+            atomic_write_json(out / "runs" / world_name / run_file_name(name, task[2]), report)
         if bar is not None:
             bar.update(len(results))
 
@@ -294,12 +344,13 @@ def patrol_bench(models: dict[str, str], worlds: int, first_seed: int, out: Path
         bar.close()
     reports: dict[str, list[dict]] = {name: [] for name in variants}
     for task in tasks:
-        for name, report in flown[task[:2]]:
+        for name, report in flown[task[:3]]:
             reports[name].append(report)
     summary = {name: summarise(r) for name, r in reports.items()}
-    table = table_markdown(summary, seeds, noise_seeds, first_noise_draw, corners)
+    table = table_markdown(summary, seeds, noise_seeds, first_noise_draw, corners, road_files)
     atomic_write_text(out / "table.md", table + "\n")
-    atomic_write_json(out / "table.json", {"worlds": seeds, "noise_seeds": noise_seeds,
+    atomic_write_json(out / "table.json", {"worlds": seeds, "road_files": specs if road_files else [],
+                                           "highways": list(highways), "noise_seeds": noise_seeds,
                                            "noise_draws": draws,
                                            "flight_seeds": [[flight_seed(s, k) for k in draws] for s in seeds],
                                            "models": models, "edge_refinement": edge_refinement,
