@@ -11,7 +11,7 @@ import torch
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.policy.oracle import OraclePolicy
 from uavpatrol.runtime.bus import MessageBus
-from uavpatrol.runtime.flight import flight_header
+from uavpatrol.runtime.flightlog import flight_header
 from uavpatrol.runtime.loop import LoopConfig, RuntimeLoop
 from uavpatrol.messages import Command, FrameInfo
 from uavpatrol.runtime.pilot import Pilot

@@ -5,7 +5,7 @@ import pytest
 
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.errors import UserError
-from uavpatrol.runtime.flight import flight_header
+from uavpatrol.runtime.flightlog import flight_header
 from uavpatrol.runtime.flightlog import FlightLogWriter, read_flight_log
 from uavpatrol.messages import FrameInfo, Operator, PredictionInfo, Telemetry
 from uavpatrol.runtime.pilot import Pilot

@@ -30,21 +30,20 @@ from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.controller import ControlStep
 from uavpatrol.control.instruction_file import TimedInput
 from uavpatrol.control.instructions import Instruction
-from uavpatrol.policy.oracle import TruthPolicy
 from uavpatrol.control.state_machine import PatrolState
 from uavpatrol.models.decode import Prediction
 from uavpatrol.patrol.env_link import EnvLink
-from uavpatrol.policy.base import Policy
 from uavpatrol.patrol.route import Route, RouteProgress
-from uavpatrol.sim.scores import frame_scores
+from uavpatrol.policy.base import Policy
+from uavpatrol.policy.oracle import TruthPolicy
 from uavpatrol.runtime.bus import MessageBus
-from uavpatrol.runtime.flight import flight_header
-from uavpatrol.runtime.operator_inputs import timed_operator
-from uavpatrol.runtime.flightlog import FlightLogWriter
+from uavpatrol.runtime.flightlog import FlightLogWriter, flight_header
 from uavpatrol.runtime.loop import LoopConfig, RuntimeLoop
+from uavpatrol.runtime.operator_inputs import timed_operator
 from uavpatrol.runtime.pilot import Pilot, TickResult, prediction_from_info
 from uavpatrol.runtime.watchdog import WatchdogConfig
 from uavpatrol.sim.env import PatrolEnv, StartPose
+from uavpatrol.sim.scores import frame_scores
 
 
 @dataclass(frozen=True)
@@ -165,8 +164,22 @@ class _Track:
         on_road = abs(truth["offset_m"]) <= truth["road_width_m"] / 2.0
         self.off_road_frames += not on_road
         route_distance = self.progress.update(xy)
-        self.rows.append(_row(len(self.rows), now, pose, (telemetry.x_m, telemetry.y_m), info["battery_pct"], decision,
-                              prediction, d_score, t_score, truth["offset_m"], on_road, self.progress, latency_ms))
+        c = decision.command
+        self.rows.append({
+            "step": len(self.rows), "time_s": round(now, 3), "x_m": pose["x_m"], "y_m": pose["y_m"],
+            "yaw_deg": math.degrees(pose["yaw_rad"]), "gps_x_m": telemetry.x_m, "gps_y_m": telemetry.y_m,
+            "battery_pct": info["battery_pct"], "forward_mps": c.forward_mps, "right_mps": c.right_mps,
+            "yaw_rate_rps": c.yaw_rate_rps, "state": decision.state.value, "mode": decision.mode,
+            "candidates": " ".join(f"{cand.direction:.3f}" for cand in decision.candidates),
+            "chosen": "" if decision.chosen is None else round(decision.chosen.direction, 4),
+            "desired": "" if decision.desired_direction is None else round(decision.desired_direction, 4),
+            "instruction": "" if decision.instruction_id is None else decision.instruction_id,
+            "translation": "" if prediction is None else round(prediction.translation, 4),
+            "direction_score": d_score, "translation_score": t_score, "road_offset_m": truth["offset_m"],
+            "on_road": int(on_road), "route_progress_m": round(self.progress.progress_m, 2),
+            "route_distance_m": round(self.progress.distance_m, 2),
+            "policy_ms": "" if latency_ms is None else round(latency_ms, 3),
+        })
         self.off_route_since_s = None if route_distance <= self.config.off_route_abort_m else (
             now if self.off_route_since_s is None else self.off_route_since_s)
 
@@ -216,22 +229,3 @@ def _held_step(result: TickResult, pilot: Pilot) -> ControlStep:
     """The decision of a tick the pilot held without the controller (operator stop, watchdog)."""
     c = result.command
     return ControlStep(Command(c.forward_mps, c.right_mps, c.yaw_rate_rps), pilot.controller.state, c.source)
-
-
-def _row(step, now, pose, gps_xy, battery_pct, out: ControlStep, prediction: Prediction | None, d_score, t_score,
-         offset_m, on_road, progress: RouteProgress, policy_ms) -> dict:
-    c = out.command
-    return {
-        "step": step, "time_s": round(now, 3), "x_m": pose["x_m"], "y_m": pose["y_m"],
-        "yaw_deg": math.degrees(pose["yaw_rad"]), "gps_x_m": gps_xy[0], "gps_y_m": gps_xy[1],
-        "battery_pct": battery_pct, "forward_mps": c.forward_mps, "right_mps": c.right_mps,
-        "yaw_rate_rps": c.yaw_rate_rps, "state": out.state.value, "mode": out.mode,
-        "candidates": " ".join(f"{cand.direction:.3f}" for cand in out.candidates),
-        "chosen": "" if out.chosen is None else round(out.chosen.direction, 4),
-        "desired": "" if out.desired_direction is None else round(out.desired_direction, 4),
-        "instruction": "" if out.instruction_id is None else out.instruction_id,
-        "translation": "" if prediction is None else round(prediction.translation, 4),
-        "direction_score": d_score, "translation_score": t_score, "road_offset_m": offset_m,
-        "on_road": int(on_road), "route_progress_m": round(progress.progress_m, 2),
-        "route_distance_m": round(progress.distance_m, 2), "policy_ms": "" if policy_ms is None else round(policy_ms, 3),
-    }

@@ -23,7 +23,7 @@ from uavpatrol.errors import UserError
 from uavpatrol.link.base import DroneLink, LinkError
 from uavpatrol.link.geo import GeoOrigin
 from uavpatrol.runtime.bus import MessageBus
-from uavpatrol.runtime.flightlog import FlightLogWriter
+from uavpatrol.runtime.flightlog import FlightLogWriter, flight_header
 from uavpatrol.runtime.loop import LoopConfig, RuntimeLoop, operator_stop
 from uavpatrol.runtime.operator_inputs import timed_operator
 from uavpatrol.messages import Operator
@@ -126,14 +126,6 @@ def link_limits(config: ControllerConfig, link: DroneLink) -> ControllerConfig:
     if link.max_yaw_rate_rps is None or link.max_yaw_rate_rps >= config.max_yaw_rate_rps:
         return config
     return dataclasses.replace(config, max_yaw_rate_rps=link.max_yaw_rate_rps)
-
-
-def flight_header(link_name: str, controller: ControllerConfig, watchdog: WatchdogConfig,
-                  telemetry_period_s: float, home_m, instructions) -> dict:
-    """The flight-log header :mod:`uavpatrol.runtime.replay` rebuilds the pilot from."""
-    return {"link": link_name, "controller": controller.to_dict(), "watchdog": dataclasses.asdict(watchdog),
-            "telemetry_period_s": telemetry_period_s, "home_m": [float(home_m[0]), float(home_m[1])],
-            "instructions": [i.to_dict() for i in instructions]}
 
 
 SLOWEST_CLIMB_MPS = 1.0

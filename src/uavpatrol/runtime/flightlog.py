@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import json
 import threading
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 
+from uavpatrol.control.config import ControllerConfig
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import ensure_writable_parent
 from uavpatrol.messages import MESSAGES_VERSION, FrameInfo, Message, MessageError, decode_message
+from uavpatrol.runtime.watchdog import WatchdogConfig
 
 LOG_FORMAT = "uavpatrol-flight"
 LOG_VERSION = MESSAGES_VERSION
@@ -31,6 +33,14 @@ FLUSH_EVERY = 20
 LOG_PREVIEW_PERIOD_S = 0.45
 """Seconds [flight clock] from one logged preview to the next, at least: every 5th frame at
 10 Hz (the loop's default ``preview_every``) passes, with room for the frames' jitter."""
+
+
+def flight_header(link_name: str, controller: ControllerConfig, watchdog: WatchdogConfig,
+                  telemetry_period_s: float, home_m, instructions) -> dict:
+    """The flight-log header :mod:`uavpatrol.runtime.replay` rebuilds the pilot from."""
+    return {"link": link_name, "controller": controller.to_dict(), "watchdog": asdict(watchdog),
+            "telemetry_period_s": telemetry_period_s, "home_m": [float(home_m[0]), float(home_m[1])],
+            "instructions": [i.to_dict() for i in instructions]}
 
 
 class FlightLogWriter:
