@@ -46,19 +46,26 @@ def test_app_telemetry_to_runtime_telemetry():
     lat, lon = HOME.to_geodetic(30.0, -40.0)
     # flying north-east (compass 45 deg) at 2 m/s north, 2 m/s east
     text = json.dumps(dj.app_telemetry(lat, lon, 60.0, math.radians(45.0), 2.0, 2.0, -0.5, 80.0, 15.2))
-    state = dj.update_app_state(dj.AppState(), text)
+    state, ignored = dj.update_app_state(dj.AppState(), text)
+    assert ignored == ()
     t = dj.telemetry_from_app(state, HOME, arrival_s=12.5)
     assert (t.x_m, t.y_m) == pytest.approx((30.0, -40.0), abs=1e-6)
     assert t.yaw_rad == pytest.approx(math.radians(45.0))
     assert (t.forward_mps, t.right_mps, t.up_mps) == pytest.approx((2 * math.sqrt(2), 0.0, 0.5))
     assert (t.battery_percent, t.battery_voltage_v, t.time_s) == (80.0, 15.2, 12.5)
     # sections may come alone; a bad one is refused and changes nothing
-    state2 = dj.update_app_state(state, '{"battery": {"percent": 50}}')
+    state2, _ = dj.update_app_state(state, '{"battery": {"percent": 50}}')
     assert state2.battery["percent"] == 50 and state2.gps == state.gps
     for bad in ['{"GPS": {"lat": 100, "lon": 0, "altitude": 1, "yaw": 0}}', '{"battery": {"percent": "x"}}',
-                '{"GPS": {"lat": 1, "lon": 0, "altitude": 1, "yaw": 0, "spin": 3}}', "{}", '{"camera": 3}']:
+                "{}", '{"camera": 3}', '{"wind": 3, "battery": {"percent": 101}}']:
         with pytest.raises(FramingError):
             dj.update_app_state(state, bad)
+    # fields the protocol does not know are ignored and named, the known ones used
+    state3, ignored = dj.update_app_state(state, '{"GPS": {"lat": 1, "lon": 0, "altitude": 1, "yaw": 0, "spin": 3}, '
+                                                 '"wind": {"speed": 3}, "battery": {"percent": 40, "cells": 4}}')
+    assert ignored == ("GPS.spin", "battery.cells", "wind")
+    assert (state3.gps["lat"], state3.battery["percent"]) == (1.0, 40.0)
+    assert dj.update_app_state(state, '{"wind": 3}') == (state, ("wind",))
 
 
 def test_mavlink_setpoint_conventions():
@@ -170,7 +177,7 @@ gps_section = st.fixed_dictionaries({"lat": json_leaf, "lon": json_leaf, "altitu
                                                      "gimbal": json_obj, "camera": json_obj}).map(json.dumps)))
 def test_fuzz_app_telemetry_decoder(text):
     try:
-        state = dj.update_app_state(dj.AppState(), text)
+        state, _ = dj.update_app_state(dj.AppState(), text)
         telemetry = dj.telemetry_from_app(state, HOME, 1.0)
     except FramingError:
         return

@@ -21,12 +21,14 @@ def _fly(world, kind, altitude_m=60.0):
               "px4": dict(sim_port=None, mavlink=f"udpout:127.0.0.1:{mav_port}", video_port=0),
               "ardupilot": dict(sim_port=None, mavlink=f"udpout:127.0.0.1:{mav_port}", autopilot="ardupilot",
                                 video_port=0, start_flying=False),
+              "px4-ground": dict(sim_port=None, mavlink=f"udpout:127.0.0.1:{mav_port}", video_port=0,
+                                 start_flying=False),
               "dji": dict(sim_port=None, dji_app_port=0, dji_station_port=station_port, video_port=0)}[kind]
     home = GeoOrigin(*world.origin_lat_lon)
     with sim_server(world, **config) as server:
         if kind == "sim":
             link = SimLink("127.0.0.1", server.sim_server.port)
-        elif kind in ("px4", "ardupilot"):
+        elif kind in ("px4", "ardupilot", "px4-ground"):
             link = MavlinkLink(f"udp://127.0.0.1:{mav_port}", video_url=server.video_server.url, geo_origin=home)
         else:
             app = next(e for e in server.endpoints if isinstance(e, DjiAppEndpoint))
@@ -72,10 +74,13 @@ def test_mavlink_modes_on_px4_offboard(flights):
     assert all(t.armed for t in flight.of("telemetry"))
 
 
-def test_ardupilot_arms_takes_off_in_guided(world, monkeypatch):
+@pytest.mark.parametrize("kind", ["ardupilot", "px4-ground"])
+def test_takes_off_from_the_ground_to_within_half_a_metre(world, monkeypatch, kind):
+    """ArduPilot GUIDED (no setpoints during the climb: they would end it) and PX4 (setpoints
+    streamed before OFFBOARD) both climb to the asked altitude, not 95 % of it."""
     monkeypatch.setattr(__import__(__name__), "FLIGHT_S", 1.5)
-    flight, _, _ = _fly(world, "ardupilot", altitude_m=9.0)  # from the ground: 3 s of climbing
+    flight, _, _ = _fly(world, kind, altitude_m=9.0)  # from the ground: 3 s of climbing
     telemetry = flight.of("telemetry")
-    assert telemetry[0].altitude_m >= 0.95 * 9.0 and {t.mode for t in telemetry} == {"velocity"}
-    assert all(t.armed for t in telemetry)
+    assert abs(telemetry[0].altitude_m - 9.0) <= 0.5 and abs(telemetry[-1].altitude_m - 9.0) <= 0.5
+    assert {t.mode for t in telemetry} == {"velocity"} and all(t.armed for t in telemetry)
     check_flight(flight)

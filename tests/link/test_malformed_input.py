@@ -219,7 +219,7 @@ def test_mavlink_link_refuses_bad_values_and_garbage_bytes():
         time.sleep(0.3)
         refused = [d for kind, d in link.take_events() if kind == "malformed_input"]
         assert len(refused) >= 2 and all(math.isfinite(v) for v in (link.telemetry().x_m, link.telemetry().y_m))
-        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock = ap.port  # from the autopilot's own address: the link reads nothing from others
 
         @settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
         @given(st.binary(min_size=1, max_size=300))
@@ -232,7 +232,42 @@ def test_mavlink_link_refuses_bad_values_and_garbage_bytes():
         time.sleep(0.3)
         assert any(kind == "malformed_input" for kind, _ in link.take_events())
         t = link.telemetry()
-        assert (t.x_m, t.y_m) == (20.0, 10.0) and time.monotonic() - link.last_heard_s() < 0.3
+        assert (t.x_m, t.y_m) == (20.0, 10.0) and time.monotonic() - link.last_heard_s() < 0.5
     finally:
         link.disconnect()
         ap.close()
+
+
+def test_dji_telemetry_only_from_the_app_and_unknown_fields_ignored_once():
+    station_port = free_port()
+    commands = socket.create_server(("127.0.0.1", 0))  # the app's mission port
+    link = DjiAppLink("127.0.0.1", commands.getsockname()[1], telemetry_port=station_port)  # home: first fix
+    connecting = threading.Thread(target=link.connect, args=(10.0,), daemon=True)
+    connecting.start()
+    command_conn, _ = commands.accept()
+    try:
+        # a squatter on another address connects first, sends its GPS and holds on
+        time.sleep(0.2)
+        squatter = socket.create_connection(("127.0.0.1", station_port), source_address=("127.0.0.2", 0))
+        squatter.sendall(utf_frame(json.dumps({"GPS": {"lat": 40.0, "lon": 8.0, "altitude": 60.0, "yaw": 0.0}})))
+        time.sleep(0.3)
+        assert link.telemetry() is None
+        app = socket.create_connection(("127.0.0.1", station_port))
+        gps = {"GPS": {"lat": 47.3978, "lon": 8.5457, "altitude": 60.0, "yaw": 90.0, "hdop": 0.8},
+               "flightMode": "GPS"}
+        for _ in range(3):
+            app.sendall(utf_frame(json.dumps(gps)))
+            time.sleep(0.1)
+        connecting.join(5.0)
+        t = link.telemetry()
+        assert (t.lat_deg, t.x_m, t.y_m) == (47.3978, 0.0, 0.0)  # home is the app's first fix, not the squatter's
+        events = [d for kind, d in link.take_events() if kind == "malformed_input"]
+        assert events == [f"{link.name}: refused a telemetry connection from 127.0.0.2 (the app is 127.0.0.1)",
+                          f"{link.name}: ignoring app telemetry field(s) this protocol does not know: "
+                          "GPS.hdop, flightMode (reported once)"]
+        squatter.close()
+        app.close()
+    finally:
+        link.disconnect()
+        command_conn.close()
+        commands.close()

@@ -27,6 +27,12 @@ def register(subparsers) -> None:
     p.add_argument("--video-port", type=int, default=8554, help="MJPEG camera port (default 8554; -1 = off)")
     p.add_argument("--altitude", type=float, default=60.0, help="patrol altitude [m]")
     p.add_argument("--on-ground", action="store_true", help="start landed and disarmed (arm + take off first)")
+    p.add_argument("--prearm-wait", type=float, default=0.0, metavar="S",
+                   help="refuse to arm for this many seconds after start, with the autopilot's pre-arm "
+                        "STATUSTEXT (as one still waiting for a position estimate; default 0)")
+    p.add_argument("--setpoint-timeout", type=float, default=None, metavar="S",
+                   help="seconds the MAVLink side flies the last velocity setpoint on when they stop "
+                        "(default: ArduPilot's GUID_TIMEOUT 3, PX4's COM_OF_LOSS_T 1)")
     p.add_argument("--no-gps-noise", action="store_true", help="report the true position instead of a GPS fix")
     p.add_argument("--duration", type=float, help="stop after this many seconds")
     p.set_defaults(handler=run)
@@ -45,7 +51,8 @@ def run(args) -> int:
                              mavlink=None if args.mavlink == "off" else args.mavlink, autopilot=args.autopilot,
                              dji_app_port=port(args.dji_port), dji_station_port=args.dji_station_port,
                              dji_telemetry_period_s=args.dji_telemetry_period, video_port=port(args.video_port),
-                             start_flying=not args.on_ground, duration_s=args.duration)
+                             start_flying=not args.on_ground, duration_s=args.duration,
+                             prearm_wait_s=args.prearm_wait, setpoint_timeout_s=args.setpoint_timeout)
         env = PatrolEnv(load_world(int(args.world) if args.world.isdigit() else args.world),
                         EnvConfig(altitude_m=args.altitude, gps=GpsConfig(enabled=not args.no_gps_noise)))
     except ValueError as exc:

@@ -69,7 +69,6 @@ class DroneLink(abc.ABC):
         self._frame_count = 0
         self._frame_event = threading.Condition(self._lock)
         self._telemetry: Telemetry | None = None
-        self._last_heard_s: float | None = None
         self._events: collections.deque[tuple[str, str]] = collections.deque(maxlen=1000)
         self._min_offset_s: float | None = None
 
@@ -127,23 +126,26 @@ class DroneLink(abc.ABC):
             return self._telemetry
 
     def last_heard_s(self) -> float | None:
-        """Monotonic time [s] the drone was last heard from (any valid message), None if never."""
+        """Monotonic time [s] the latest telemetry the link accepted arrived, None if none did.
+
+        Only telemetry counts: a drone whose heartbeats arrive but whose positions are all
+        refused (or a camera stream that still plays) is as good as silent, since the
+        runtime cannot check the geofence or fly home without a position."""
         with self._lock:
-            return self._last_heard_s
+            return None if self._telemetry is None else self._telemetry.time_s
 
     def take_events(self) -> list[tuple[str, str]]:
         """``(fault_kind, detail)`` pairs since the last call: refused messages
-        (``malformed_input``), a lost link (``link_lost``), a reconnection (``reconnected``)."""
+        (``malformed_input``), a lost link (``link_lost``), a reconnection (``reconnected``),
+        the autopilot's own warnings (``autopilot_text``)."""
         with self._lock:
             events = list(self._events)
             self._events.clear()
         return events
 
     # --- for implementations ---------------------------------------------------------------------
-    def _store_frame(self, image_bgr: np.ndarray, source_time_s: float | None = None,
-                     proves_drone_alive: bool = True) -> CameraFrame:
-        """Keep a newly arrived frame. ``proves_drone_alive``: the frame came from the drone
-        itself (so it counts as hearing from it); false for a separate camera stream.
+    def _store_frame(self, image_bgr: np.ndarray, source_time_s: float | None = None) -> CameraFrame:
+        """Keep a newly arrived frame.
 
         Capture time: with a sender time stamp, the arrival minus the transport delay beyond
         the smallest one seen so far (``arrival - source`` is the clock offset plus the delay;
@@ -161,24 +163,17 @@ class DroneLink(abc.ABC):
             frame = CameraFrame(image_bgr, self._frame_count, capture, now, source_time_s)
             self._frame_count += 1
             self._frame = frame
-            if proves_drone_alive:
-                self._last_heard_s = now
             self._frame_event.notify_all()
         return frame
 
     def _store_telemetry(self, telemetry: Telemetry) -> None:
         with self._lock:
             self._telemetry = telemetry
-            self._last_heard_s = telemetry.time_s
 
     def _restart_clock(self) -> None:
         """Forget the sender's clock offset (a reconnected sender may run another clock)."""
         with self._lock:
             self._min_offset_s = None
-
-    def _heard(self) -> None:
-        with self._lock:
-            self._last_heard_s = time.monotonic()
 
     def _report(self, kind: str, detail: str) -> None:
         with self._lock:

@@ -11,8 +11,13 @@ The protocol has no return or land mission, so :meth:`DjiAppLink.return_home` se
 one-waypoint mission (mission 1) to the first GPS fix at the current altitude, and
 :meth:`DjiAppLink.land` streams a 1 m/s descent (throttle -0.5); DJI's own low-altitude
 protection lands the aircraft at the end. Telemetry arrives about every 2 s from the
-authors' app, so :attr:`expected_telemetry_period_s` is 2 s and video frames from the
-app's stream also count as hearing from it.
+authors' app, so :attr:`expected_telemetry_period_s` is 2 s (video frames do not count as
+hearing from the aircraft: only its telemetry tells where it is).
+
+The telemetry port takes connections only from the app's own address (the address the
+command connection reaches): any other peer is closed at once and reported once, so no
+one else on the network can feed the runtime positions (or a home point). Telemetry
+fields this protocol does not know are ignored and reported once each.
 """
 
 from __future__ import annotations
@@ -63,6 +68,9 @@ class DjiAppLink(DroneLink):
         self._stick_time_s = 0.0
         self._streaming = False
         self._landing = False
+        self._app_ips: set[str] = set()
+        self._refused_peers: set[str] = set()
+        self._ignored_fields: set[str] = set()
 
     @property
     def telemetry_port(self) -> int:
@@ -71,6 +79,10 @@ class DjiAppLink(DroneLink):
 
     # --- lifecycle ------------------------------------------------------------------------------------
     def connect(self, timeout_s: float = 10.0) -> None:
+        try:
+            self._app_ips = {info[4][0] for info in socket.getaddrinfo(self.host, self.port, type=socket.SOCK_STREAM)}
+        except OSError as exc:
+            raise LinkError(f"cannot resolve the DJI app's address {self.host!r} ({exc}); give its IP address") from exc
         try:
             self._listener = socket.create_server(self._telemetry_addr, reuse_port=False)
         except OSError as exc:
@@ -199,11 +211,18 @@ class DjiAppLink(DroneLink):
     def _accept_telemetry(self) -> None:
         while not self._closing.is_set():
             try:
-                conn, _ = self._listener.accept()
+                conn, peer = self._listener.accept()
             except socket.timeout:
                 continue
             except OSError:
                 return
+            if peer[0] not in self._app_ips:
+                conn.close()
+                if peer[0] not in self._refused_peers:
+                    self._refused_peers.add(peer[0])
+                    self._report("malformed_input", f"{self.name}: refused a telemetry connection from {peer[0]} "
+                                                    f"(the app is {', '.join(sorted(self._app_ips))})")
+                continue
             self._read_telemetry(conn)
 
     def _read_telemetry(self, conn: socket.socket) -> None:
@@ -213,7 +232,7 @@ class DjiAppLink(DroneLink):
 
     def _handle(self, body: bytes) -> None:
         try:
-            state = dj.update_app_state(self._app_state, decode_utf_body(body))
+            state, ignored = dj.update_app_state(self._app_state, decode_utf_body(body))
             if state.gps is not None and self._geo_origin is None:
                 self._geo_origin = GeoOrigin(state.gps["lat"], state.gps["lon"])
             telemetry = dj.telemetry_from_app(state, self._geo_origin, time.monotonic(), mode="virtual_stick") \
@@ -222,8 +241,12 @@ class DjiAppLink(DroneLink):
             self._report("malformed_input", f"{self.name}: app telemetry refused ({exc})")
             return
         self._app_state = state
+        new = sorted(set(ignored) - self._ignored_fields)
+        if new:
+            self._ignored_fields.update(new)
+            self._report("malformed_input", f"{self.name}: ignoring app telemetry field(s) this protocol does not know: "
+                                            f"{', '.join(new)[:500]} (reported once)")
         if telemetry is None:
-            self._heard()
             return
         with self._lock:
             if self._home_fix is None:

@@ -145,13 +145,19 @@ class AppState:
     camera: dict | None = None
 
 
-def update_app_state(state: AppState, text: str) -> AppState:
-    """Fold one app telemetry message into ``state`` (a new AppState); FramingError if any
-    section is malformed (then nothing of the message is used)."""
+APP_SECTIONS = {"GPS", "battery", "gimbal", "camera"}
+
+
+def update_app_state(state: AppState, text: str) -> tuple[AppState, tuple[str, ...]]:
+    """Fold one app telemetry message into ``state``: ``(new AppState, the fields it holds
+    that this protocol does not know, as "section.field" or "section", sorted)``. Unknown
+    fields are ignored (an app version sending one more must not break the link); a known
+    field that is missing, mistyped or out of range is a FramingError and then nothing of
+    the message is used."""
     d = parse_json_object(text)
-    f.only_keys(d, {"GPS", "battery", "gimbal", "camera"}, "app telemetry.")
     if not d:
         raise FramingError("app telemetry holds no section")
+    ignored = sorted(str(k) for k in d if k not in APP_SECTIONS)
     new = AppState(state.gps, state.battery, state.gimbal, state.camera)
     if "GPS" in d:
         g = _section(d, "GPS", _GPS_KEYS)
@@ -178,14 +184,16 @@ def update_app_state(state: AppState, text: str) -> AppState:
         if not isinstance(d["camera"], dict):
             raise FramingError("camera must be a JSON object")
         new.camera = d["camera"]
-    return new
+    for name, keys in (("GPS", _GPS_KEYS), ("battery", _BATTERY_KEYS), ("gimbal", _GIMBAL_KEYS)):
+        if name in d:
+            ignored += [f"{name}.{k}" for k in d[name] if k not in keys]
+    return new, tuple(sorted(ignored))
 
 
 def _section(d: dict, name: str, keys: set[str]) -> dict:
     section = d[name]
     if not isinstance(section, dict):
         raise FramingError(f"{name} must be a JSON object")
-    f.only_keys(section, keys, f"{name}.")
     return section
 
 

@@ -9,10 +9,18 @@ SET_POSITION_TARGET_LOCAL_NED (body or local NED velocity + yaw rate; taken in t
 mode), COMMAND_LONG (ARM_DISARM, DO_SET_MODE, NAV_TAKEOFF, NAV_RETURN_TO_LAUNCH,
 NAV_LAND, SET_MESSAGE_INTERVAL) answered by COMMAND_ACK, SET_MODE.
 
-PX4 rules kept: OFFBOARD is refused unless setpoints arrived in the last 0.5 s, and
-OFFBOARD falls back to hold after :data:`PX4_OFFBOARD_LOSS_S` without setpoints
-(COM_OF_LOSS_T). ArduPilot GUIDED stops the vehicle when velocity setpoints stop
-(the vehicle's own command timeout) and stays GUIDED.
+Where a flight depends on it, each dialect behaves as its autopilot does:
+
+- PX4: OFFBOARD is refused unless setpoints arrived in the last 0.5 s; the last setpoint
+  is flown on until :data:`PX4_OFFBOARD_LOSS_S` (COM_OF_LOSS_T) without setpoints, then
+  the vehicle holds (leaves OFFBOARD). Setpoints during a take-off (AUTO_TAKEOFF) are
+  ignored.
+- ArduPilot: GUIDED is accepted without a prior stream; a velocity setpoint during a
+  GUIDED take-off ends the climb where it is (zero climb on the ground, and a copter left
+  armed on the ground disarms after 10 s); the last setpoint is flown on for
+  :data:`ARDUPILOT_GUID_TIMEOUT_S` (GUID_TIMEOUT), then the vehicle stops and stays GUIDED.
+- Both: a refused arm (pre-arm checks failing) comes with a STATUSTEXT giving the reason
+  (:data:`mavproto.PREARM_TEXT`) before its COMMAND_ACK (ArduPilot FAILED, PX4 DENIED).
 """
 
 from __future__ import annotations
@@ -32,18 +40,24 @@ from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set before the i
 TELEMETRY_RATE_HZ = 10.0
 PX4_OFFBOARD_LOSS_S = 1.0
 PX4_OFFBOARD_ENTRY_S = 0.5
+ARDUPILOT_GUID_TIMEOUT_S = 3.0
 HOME_AMSL_M = 488.0
 """Home altitude above mean sea level [m] (PX4 SITL's default), so AMSL and relative differ."""
 _MAV = mavutil.mavlink
 
 
 class MavlinkVehicleEndpoint:
-    """Speaks for ``vehicle`` as ``autopilot`` ('px4' or 'ardupilot') on ``device`` (pymavlink form)."""
+    """Speaks for ``vehicle`` as ``autopilot`` ('px4' or 'ardupilot') on ``device`` (pymavlink
+    form); ``setpoint_timeout_s``: how long the last setpoint is flown on (None: the
+    autopilot's default, :data:`PX4_OFFBOARD_LOSS_S` or :data:`ARDUPILOT_GUID_TIMEOUT_S`)."""
 
-    def __init__(self, vehicle: Vehicle, device: str = "udpout:127.0.0.1:14540", autopilot: str = "px4"):
+    def __init__(self, vehicle: Vehicle, device: str = "udpout:127.0.0.1:14540", autopilot: str = "px4",
+                 setpoint_timeout_s: float | None = None):
         if autopilot not in mp.AUTOPILOTS:
             raise ValueError(f"autopilot {autopilot!r} not one of {', '.join(mp.AUTOPILOTS)}")
         self.vehicle, self.autopilot = vehicle, autopilot
+        default = PX4_OFFBOARD_LOSS_S if autopilot == "px4" else ARDUPILOT_GUID_TIMEOUT_S
+        self.setpoint_timeout_s = default if setpoint_timeout_s is None else setpoint_timeout_s
         self._conn = mavutil.mavlink_connection(device, source_system=1, source_component=1, robust_parsing=True)
         self._send_lock = threading.Lock()
         self._closing = threading.Event()
@@ -116,7 +130,7 @@ class MavlinkVehicleEndpoint:
     def _offboard_loss(self, s: DroneSnapshot) -> None:
         if self.autopilot == "px4" and s.mode == "velocity":
             last = self._last_setpoint_s
-            if last is None or time.monotonic() - last > PX4_OFFBOARD_LOSS_S:
+            if last is None or time.monotonic() - last > self.setpoint_timeout_s:
                 self.vehicle.request_mode("hold")
 
     # --- in ------------------------------------------------------------------------------------
@@ -134,8 +148,16 @@ class MavlinkVehicleEndpoint:
             except (ValueError, TypeError, OverflowError):
                 self.refused += 1
 
-    def _ack(self, command: int, accepted: bool) -> None:
-        self._send("command_ack_send", command, _MAV.MAV_RESULT_ACCEPTED if accepted else _MAV.MAV_RESULT_DENIED)
+    def _ack(self, command: int, accepted: bool, refused: int = _MAV.MAV_RESULT_DENIED) -> None:
+        self._send("command_ack_send", command, _MAV.MAV_RESULT_ACCEPTED if accepted else refused)
+
+    def _arm(self, command: int, armed: bool) -> None:
+        reason = self.vehicle.prearm_check() if armed else None
+        if reason is not None:
+            self._send("statustext_send", _MAV.MAV_SEVERITY_CRITICAL, mp.PREARM_TEXT[self.autopilot].encode())
+            self._ack(command, False, _MAV.MAV_RESULT_FAILED if self.autopilot == "ardupilot" else _MAV.MAV_RESULT_DENIED)
+            return
+        self._ack(command, self.vehicle.arm(armed))
 
     def _handle(self, msg) -> None:
         kind = msg.get_type()
@@ -146,7 +168,9 @@ class MavlinkVehicleEndpoint:
             forward, right, yaw_rate, up = mp.body_from_setpoint(msg.coordinate_frame, msg.type_mask, msg.vx,
                                                                  msg.vy, msg.vz, msg.yaw_rate, s.yaw_rad)
             self._last_setpoint_s = time.monotonic()
-            self.vehicle.set_velocity(forward, right, yaw_rate, up)
+            if self.autopilot == "ardupilot":
+                self.vehicle.end_takeoff()
+            self.vehicle.set_velocity(forward, right, yaw_rate, up, timeout_s=self.setpoint_timeout_s)
         elif kind == "COMMAND_LONG":
             self._command(msg)
         elif kind == "SET_MODE":
@@ -155,7 +179,7 @@ class MavlinkVehicleEndpoint:
     def _command(self, msg) -> None:
         command = msg.command
         if command == _MAV.MAV_CMD_COMPONENT_ARM_DISARM:
-            self._ack(command, self.vehicle.arm(msg.param1 > 0.5))
+            self._arm(command, msg.param1 > 0.5)
         elif command == _MAV.MAV_CMD_DO_SET_MODE:
             self._ack(command, self._set_mode_number(int(msg.param2), int(msg.param2), int(msg.param3)))
         elif command == _MAV.MAV_CMD_NAV_TAKEOFF:

@@ -141,6 +141,47 @@ def flight_mode_of(autopilot: str, custom_mode: int) -> str:
         names.get(custom_mode, ""), "other")
 
 
+STATE_FIELD_RANGES = {
+    "x_m": (-1e7, 1e7), "y_m": (-1e7, 1e7), "altitude_m": (-1000.0, 10000.0),
+    "yaw_rad": (-2 * math.pi, 2 * math.pi), "roll_rad": (-2 * math.pi, 2 * math.pi),
+    "pitch_rad": (-2 * math.pi, 2 * math.pi), "lat_deg": (-90.0, 90.0), "lon_deg": (-180.0, 180.0),
+    "amsl_minus_relative_m": (-1000.0, 10000.0), "battery_percent": (0.0, 100.0),
+    "battery_voltage_v": (0.0, 100.0),
+}
+"""Accepted range of each decoded telemetry field (the runtime's Telemetry ranges) [SI units]."""
+VELOCITY_RANGE_MPS = 200.0
+"""Largest accepted speed along each NED axis [m/s]."""
+
+
+def checked_state(updates: dict) -> dict:
+    """``updates`` (decoded fields of one message) unchanged when every value is finite and
+    in its range (:data:`STATE_FIELD_RANGES`; ``v_ned`` within +-:data:`VELOCITY_RANGE_MPS`);
+    ValueError naming the first bad field otherwise, so that one bad message is refused
+    whole and never stored beside good ones."""
+    for key, value in updates.items():
+        if key == "v_ned":
+            if len(value) != 3 or not all(math.isfinite(v) and abs(v) <= VELOCITY_RANGE_MPS for v in value):
+                raise ValueError(f"velocity {value} not three finite values within +-{VELOCITY_RANGE_MPS:g} m/s")
+        elif key in STATE_FIELD_RANGES:
+            lo, hi = STATE_FIELD_RANGES[key]
+            if not (math.isfinite(value) and lo <= value <= hi):
+                raise ValueError(f"{key} = {value} outside [{lo:g}, {hi:g}]")
+    return updates
+
+
+MAV_SEVERITY_WARNING = 4
+"""STATUSTEXT severities 0 (emergency) to 4 (warning) are problems; 5-7 notices and chatter."""
+PREARM_TEXT = {"ardupilot": "PreArm: Need Position Estimate", "px4": "Preflight Fail: no valid global position"}
+"""What each autopilot says when it refuses to arm without a position estimate."""
+
+
+def statustext_of(text) -> str:
+    """A STATUSTEXT's text as printable str (bytes decoded, NULs and control characters dropped)."""
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", "replace")
+    return "".join(c for c in str(text) if c.isprintable()).strip()
+
+
 def autopilot_of(heartbeat_autopilot: int) -> str | None:
     """'px4', 'ardupilot', or None for a heartbeat from another kind of system (a GCS)."""
     return {MAV_AUTOPILOT_PX4: "px4", MAV_AUTOPILOT_ARDUPILOTMEGA: "ardupilot"}.get(heartbeat_autopilot)

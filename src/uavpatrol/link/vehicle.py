@@ -53,8 +53,17 @@ class Vehicle(Protocol):
     def snapshot(self) -> DroneSnapshot:
         """The latest state."""
 
-    def set_velocity(self, forward_mps: float, right_mps: float, yaw_rate_rps: float, up_mps: float = 0.0) -> None:
-        """A body-frame setpoint (our conventions); taken only in ``velocity`` mode."""
+    def set_velocity(self, forward_mps: float, right_mps: float, yaw_rate_rps: float, up_mps: float = 0.0,
+                     timeout_s: float = 0.5) -> None:
+        """A body-frame setpoint (our conventions), flown for ``timeout_s`` [s] unless a newer
+        one comes; taken only in ``velocity`` mode."""
+
+    def end_takeoff(self) -> None:
+        """Stop a take-off under way where it is and follow velocity setpoints (ArduPilot
+        GUIDED given a setpoint mid-climb); nothing when not taking off."""
+
+    def prearm_check(self) -> str | None:
+        """Why arming would be refused now, None when it would not."""
 
     def request_mode(self, mode: str) -> bool:
         """Switch to one of :data:`VEHICLE_MODES`; False when refused (e.g. velocity while disarmed)."""

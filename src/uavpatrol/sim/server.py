@@ -11,10 +11,14 @@ stepped in real time at ``rate_hz``, with up to four endpoints on loopback or a 
 - the camera as MJPEG over HTTP on ``video_port`` (``http://HOST:PORT/video.mjpg``, which
   OpenCV / FFmpeg open: the ``--video`` of the MAVLink and DJI links).
 
-The vehicle emulates what an autopilot adds to the airframe: arming, take-off and landing
-(the reported altitude climbs / descends; the camera keeps rendering from the patrol
-altitude, the env's), hold, return to home (straight line, then land), and the hover a
-real drone falls back to when velocity setpoints stop for :data:`simproto.COMMAND_TIMEOUT_S`.
+The vehicle emulates what an autopilot adds to the airframe: pre-arm checks (refused for
+``prearm_wait_s`` after start, as an autopilot without a position estimate yet), arming,
+take-off and landing (the reported altitude climbs / descends; the camera keeps rendering
+from the patrol altitude, the env's), the disarm of a copter left armed on the ground for
+:data:`DISARM_DELAY_S`, hold, return to home (straight line, then land), and the last
+velocity setpoint flown on for the endpoint's timeout when setpoints stop (the sim
+protocol's :data:`simproto.COMMAND_TIMEOUT_S`, ArduPilot's ``GUID_TIMEOUT``, PX4's
+``COM_OF_LOSS_T``), then a hover.
 Per step flown in the velocity mode it scores the TRUE pose with
 :func:`uavpatrol.sim.scores.frame_scores` (the paper's direction and translation scores).
 """
@@ -41,6 +45,9 @@ TAKEOFF_CLIMB_MPS = 3.0
 LAND_DESCENT_MPS = 2.0
 RETURN_SPEED_MPS = 8.0
 HOME_REACHED_M = 2.0
+DISARM_DELAY_S = 10.0
+"""A copter armed on the ground and not taking off disarms after this long [s] (ArduPilot's
+DISARM_DELAY, PX4's COM_DISARM_PRFLT)."""
 
 
 @dataclass(frozen=True)
@@ -59,6 +66,11 @@ class ServeConfig:
     jpeg_quality: int = 85
     start_flying: bool = True
     duration_s: float | None = None
+    prearm_wait_s: float = 0.0
+    """Seconds after start during which arming is refused (no position estimate yet)."""
+    setpoint_timeout_s: float | None = None
+    """How long [s] the MAVLink side flies the last setpoint on when they stop; None: the
+    autopilot's default (ArduPilot GUID_TIMEOUT 3 s, PX4 COM_OF_LOSS_T 1 s)."""
 
     def __post_init__(self):
         if not 1.0 <= self.rate_hz <= 60.0:
@@ -67,6 +79,10 @@ class ServeConfig:
             raise ValueError(f"JPEG quality {self.jpeg_quality} must lie in [10, 100]")
         if self.duration_s is not None and not self.duration_s > 0:
             raise ValueError("duration must be positive")
+        if not 0.0 <= self.prearm_wait_s <= 600.0:
+            raise ValueError(f"pre-arm wait {self.prearm_wait_s} s must lie in [0, 600]")
+        if self.setpoint_timeout_s is not None and not 0.1 <= self.setpoint_timeout_s <= 60.0:
+            raise ValueError(f"setpoint timeout {self.setpoint_timeout_s} s must lie in [0.1, 60]")
 
 
 class SimVehicle:
@@ -76,8 +92,11 @@ class SimVehicle:
     thread calls it). ``patrol_altitude_m`` is the env's altitude.
     """
 
-    def __init__(self, home: GeoOrigin, patrol_altitude_m: float, start_flying: bool = True):
+    def __init__(self, home: GeoOrigin, patrol_altitude_m: float, start_flying: bool = True,
+                 prearm_wait_s: float = 0.0):
         self.home, self.patrol_altitude_m = home, patrol_altitude_m
+        self._prearm_until = time.monotonic() + prearm_wait_s
+        self._armed_on_ground_s: float | None = None
         self._lock = threading.Lock()
         self._mode = "hold" if start_flying else "idle"
         self._armed = start_flying
@@ -85,6 +104,7 @@ class SimVehicle:
         self._target_altitude_m = self._altitude_m
         self._setpoint = (0.0, 0.0, 0.0, 0.0)
         self._setpoint_time = -math.inf
+        self._setpoint_timeout_s = simproto.COMMAND_TIMEOUT_S
         self._snapshot: DroneSnapshot | None = None
         self.commands_received = 0
 
@@ -93,7 +113,8 @@ class SimVehicle:
         with self._lock:
             return self._snapshot
 
-    def set_velocity(self, forward_mps, right_mps, yaw_rate_rps, up_mps=0.0) -> None:
+    def set_velocity(self, forward_mps, right_mps, yaw_rate_rps, up_mps=0.0,
+                     timeout_s: float = simproto.COMMAND_TIMEOUT_S) -> None:
         values = (float(forward_mps), float(right_mps), float(yaw_rate_rps), float(up_mps))
         if not all(math.isfinite(v) for v in values):
             return
@@ -101,6 +122,19 @@ class SimVehicle:
             self.commands_received += 1
             if self._mode == "velocity":
                 self._setpoint, self._setpoint_time = values, time.monotonic()
+                self._setpoint_timeout_s = timeout_s
+
+    def end_takeoff(self) -> None:
+        """A take-off under way stops where it is and the vehicle follows velocity setpoints
+        (ArduPilot GUIDED given a setpoint mid-climb; on the ground: zero climb)."""
+        with self._lock:
+            if self._mode == "takeoff":
+                self._mode = "velocity"
+                self._target_altitude_m = self._altitude_m
+
+    def prearm_check(self) -> str | None:
+        """Why arming is refused now (None: it is not)."""
+        return "no position estimate yet" if time.monotonic() < self._prearm_until else None
 
     def request_mode(self, mode: str) -> bool:
         if mode not in VEHICLE_MODES:
@@ -117,6 +151,8 @@ class SimVehicle:
             return True
 
     def arm(self, armed: bool) -> bool:
+        if armed and self.prearm_check() is not None:
+            return False
         with self._lock:
             if self._altitude_m > 0.5:
                 return armed == self._armed
@@ -137,7 +173,7 @@ class SimVehicle:
         """The env command for this step (body forward, right [m/s], yaw rate [rad/s])."""
         with self._lock:
             mode, setpoint, age = self._mode, self._setpoint, time.monotonic() - self._setpoint_time
-        if mode == "velocity" and age <= simproto.COMMAND_TIMEOUT_S:
+        if mode == "velocity" and age <= self._setpoint_timeout_s:
             return setpoint[:3]
         if mode == "return":
             distance = math.hypot(x_m, y_m)
@@ -163,6 +199,13 @@ class SimVehicle:
                 self._altitude_m = max(0.0, self._altitude_m + up * dt_s)
                 if self._altitude_m == 0.0:
                     self._mode, self._armed = "landed", False
+            on_ground = self._armed and self._altitude_m < 0.5 and self._mode != "takeoff"
+            if not on_ground:
+                self._armed_on_ground_s = None
+            elif self._armed_on_ground_s is None:
+                self._armed_on_ground_s = time.monotonic()
+            elif time.monotonic() - self._armed_on_ground_s >= DISARM_DELAY_S:
+                self._mode, self._armed, self._armed_on_ground_s = "idle", False, None
             lat, lon = self.home.to_geodetic(x_m, y_m)
             self._snapshot = DroneSnapshot(
                 time_s=time_s, x_m=x_m, y_m=y_m, altitude_m=self._altitude_m, yaw_rad=yaw_rad,
@@ -211,7 +254,7 @@ class SimServer:
     def __init__(self, env, config: ServeConfig, seed: int = 0, start_pose=None):
         self.env, self.config, self.seed, self.start_pose = env, config, seed, start_pose
         home = GeoOrigin(*env.world.origin_lat_lon)
-        self.vehicle = SimVehicle(home, env.config.altitude_m, config.start_flying)
+        self.vehicle = SimVehicle(home, env.config.altitude_m, config.start_flying, config.prearm_wait_s)
         self._stop = threading.Event()
         self.endpoints: list = []
         self.sim_server: SimProtocolServer | None = None
@@ -237,7 +280,8 @@ class SimServer:
             self.video_server = MjpegServer(cfg.host, cfg.video_port).start()
             self.endpoints.append(self.video_server)
         if cfg.mavlink:
-            self.endpoints.append(MavlinkVehicleEndpoint(self.vehicle, cfg.mavlink, cfg.autopilot).start())
+            self.endpoints.append(MavlinkVehicleEndpoint(self.vehicle, cfg.mavlink, cfg.autopilot,
+                                                         cfg.setpoint_timeout_s).start())
         if cfg.dji_app_port is not None:
             self.endpoints.append(DjiAppEndpoint(self.vehicle, self.vehicle.home, cfg.host, cfg.dji_app_port,
                                                  cfg.dji_station_port, cfg.dji_telemetry_period_s).start())
