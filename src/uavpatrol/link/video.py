@@ -5,6 +5,12 @@ Sources: an RTSP / HTTP (MJPEG, e.g. the simulator's ``/video.mjpg``) / UDP URL
 or a video file (played at its own frame rate, looped). The reader hands every decoded
 frame to a callback at once, so the runtime always sees the newest image; a source that
 fails is reopened every :data:`REOPEN_DELAY_S` seconds until :meth:`VideoSource.stop`.
+
+Streams are opened with FFmpeg's low-latency options (:data:`STREAM_OPTIONS`, or the
+user's own ``OPENCV_FFMPEG_CAPTURE_OPTIONS``) and a read timeout of :data:`READ_TIMEOUT_S`,
+so a stream that stalls with its socket open is reported and reopened within seconds
+(FFmpeg's own default waits about 30 s). Files are opened without those options:
+``fflags;nobuffer`` makes FFmpeg deliver no frame at all of an H.264 MP4.
 """
 
 from __future__ import annotations
@@ -21,7 +27,12 @@ import numpy as np
 from uavpatrol.errors import UserError
 
 REOPEN_DELAY_S = 0.5
-_LOW_LATENCY = "fflags;nobuffer|flags;low_delay|rtsp_transport;tcp"
+STREAM_OPTIONS = "fflags;nobuffer|flags;low_delay|rtsp_transport;tcp"
+OPTIONS_VARIABLE = "OPENCV_FFMPEG_CAPTURE_OPTIONS"
+"""OpenCV reads FFmpeg's options from this process-wide variable when a capture opens."""
+READ_TIMEOUT_S = 2.0
+OPEN_TIMEOUT_S = 5.0
+_OPEN_LOCK = threading.Lock()
 
 
 def describe_source(url: str) -> tuple[str | int, bool]:
@@ -57,7 +68,7 @@ class VideoSource:
         self.frames_read = 0
 
     def start(self) -> "VideoSource":
-        os.environ.setdefault("OPENCV_FFMPEG_CAPTURE_OPTIONS", _LOW_LATENCY)
+        self._stream_options = os.environ.get(OPTIONS_VARIABLE, STREAM_OPTIONS)
         self._thread = threading.Thread(target=self._run, name=f"video {self.url}", daemon=True)
         self._thread.start()
         return self
@@ -70,7 +81,21 @@ class VideoSource:
     def _open(self):
         if isinstance(self._target, int):
             return cv2.VideoCapture(self._target)
-        return cv2.VideoCapture(self._target, cv2.CAP_FFMPEG)
+        params = [] if self._is_file else [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, round(OPEN_TIMEOUT_S * 1000),
+                                           cv2.CAP_PROP_READ_TIMEOUT_MSEC, round(READ_TIMEOUT_S * 1000)]
+        with _OPEN_LOCK:  # the variable is shared by every capture this process opens
+            saved = os.environ.get(OPTIONS_VARIABLE)
+            if self._is_file:
+                os.environ.pop(OPTIONS_VARIABLE, None)
+            else:
+                os.environ[OPTIONS_VARIABLE] = self._stream_options
+            try:
+                return cv2.VideoCapture(self._target, cv2.CAP_FFMPEG, params)
+            finally:
+                if saved is None:
+                    os.environ.pop(OPTIONS_VARIABLE, None)
+                else:
+                    os.environ[OPTIONS_VARIABLE] = saved
 
     def _run(self) -> None:
         while not self._stop.is_set():
