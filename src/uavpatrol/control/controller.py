@@ -118,6 +118,17 @@ def patrol_target(chosen: Candidate | None, translation: float, config: Controll
     return Command(min(speed, config.turn_speed_mps) if turning else speed, right, yaw)
 
 
+@dataclass(frozen=True)
+class TurnCommitment:
+    """An instructed turn the controller is committed to (flying it, or holding its heading after it)."""
+
+    instruction_id: int
+    until_s: float
+    """When the commitment ends [s, telemetry clock] unless renewed or carried out first."""
+    heading_rad: float
+    """The heading the turn flies to, or holds [rad, CCW from east]."""
+
+
 class PatrolController:
     """Patrol state, instructions and the command of every period.
 
@@ -136,10 +147,10 @@ class PatrolController:
         self._breach_was = None
         self._notes: list[str] = []
         self._instruction_events: list[tuple[str, int]] = []
-        self._commit: tuple[int, float, float] | None = None
-        """(instruction id, until time [s], target heading [rad]) of an instructed turn under way."""
-        self._hold: tuple[int, float, float] | None = None
-        """(instruction id, until time [s], heading [rad]) held after an instructed turn reached its heading."""
+        self._commit: TurnCommitment | None = None
+        """The instructed turn under way."""
+        self._hold: TurnCommitment | None = None
+        """The heading held after an instructed turn reached it."""
 
     @property
     def state(self) -> PatrolState:
@@ -278,21 +289,21 @@ class PatrolController:
             at_point = guidance.ahead_m is not None and guidance.ahead_m <= cfg.map_turn_lead_m
             if on_side or at_point:
                 target_yaw = float(wrap_angle_rad(telemetry.yaw_rad + desired * DIRECTION_FULL_SCALE_RAD))
-                self._commit = (guidance.instruction_id, now_s + cfg.turn_commit_s, target_yaw)
+                self._commit = TurnCommitment(guidance.instruction_id, now_s + cfg.turn_commit_s, target_yaw)
                 if on_side:
                     return chosen
         commit = self._commit
         if commit is None:
             return chosen
-        remaining = float(wrap_angle_rad(commit[2] - telemetry.yaw_rad)) / DIRECTION_FULL_SCALE_RAD
-        abandoned = self.instructions.status(commit[0]) not in ("active", "done")  # missed, cancelled, replaced
+        remaining = float(wrap_angle_rad(commit.heading_rad - telemetry.yaw_rad)) / DIRECTION_FULL_SCALE_RAD
+        abandoned = self.instructions.status(commit.instruction_id) not in ("active", "done")  # missed, cancelled, replaced
         reached = abs(remaining) * DIRECTION_FULL_SCALE_RAD <= cfg.turn_commit_done_rad
-        if abandoned or now_s > commit[1] or reached:
+        if abandoned or now_s > commit.until_s or reached:
             self._commit = None
             # only a heading the user gave is the branch's; "left" is just ~90 deg
             if (reached and not abandoned and cfg.turn_hold_s > 0
-                    and self.instructions.instruction(commit[0]).yaw_rad is not None):
-                self._hold = (commit[0], now_s + cfg.turn_hold_s, commit[2])
+                    and self.instructions.instruction(commit.instruction_id).yaw_rad is not None):
+                self._hold = TurnCommitment(commit.instruction_id, now_s + cfg.turn_hold_s, commit.heading_rad)
             return chosen
         if chosen is not None and on_instructed_side(chosen.direction, remaining, cfg.instruction_min_turn):
             return chosen
@@ -304,9 +315,10 @@ class PatrolController:
         turn's heading, steered at most ``turn_hold_rad`` away from that heading. A button or
         phrase taking over ends the hold; the next map instruction's zone does not (its
         own turn waits for its point, and replaces the hold when committed)."""
-        instruction_id, until, heading = self._hold
-        other = guidance.instruction_id not in (None, instruction_id)
-        if telemetry.time_s > until or (other and not self.instructions.instruction(guidance.instruction_id).on_map):
+        hold = self._hold
+        heading = hold.heading_rad
+        other = guidance.instruction_id not in (None, hold.instruction_id)
+        if telemetry.time_s > hold.until_s or (other and not self.instructions.instruction(guidance.instruction_id).on_map):
             self._hold = None
             return chosen
         if chosen is None:
@@ -319,7 +331,7 @@ class PatrolController:
 
     def _hold_line_right_mps(self, telemetry: Telemetry) -> float:
         """Sideways speed [m/s] towards the held instruction's line (its point along its heading)."""
-        instruction = self.instructions.instruction(self._hold[0])
+        instruction = self.instructions.instruction(self._hold.instruction_id)
         if instruction.point_m is None or instruction.yaw_rad is None:
             return 0.0
         offset = line_right_m(telemetry, instruction.point_m, instruction.yaw_rad)
