@@ -133,3 +133,18 @@ def test_the_episode_end_says_why_it_ended(world, junction_road):
     env.reset(seed=1, start=StartPose(road_id=junction_road.id, arc_m=5.0))
     reasons = [env.step((2.0, 0.0, 0.0))[4]["end_reason"] for _ in range(10)]   # 10 Hz
     assert reasons == [None] * 9 + ["time limit (1 s)"]
+
+
+def test_a_start_heading_picks_the_way_along_a_curved_road():
+    from dataclasses import replace
+
+    from uavpatrol.sim.roads import Road, RoadNetwork
+
+    # a road east 100 m, then north 100 m: 15 m from either end it heads east or south
+    road = Road(0, 0, 1, np.array([(0.0, 0.0), (100.0, 0.0), (100.0, 100.0)]), 7.0)
+    bend = replace(load_world(7), roads=RoadNetwork({0: (0.0, 0.0), 1: (100.0, 100.0)}, [road]))
+    env = PatrolEnv(bend, EnvConfig(gps=GpsConfig(enabled=False)))
+    _, info = env.reset(seed=0, start=StartPose(road_id=0, heading_rad=-math.pi / 2, arc_m=15.0))
+    assert (info["pose"]["x_m"], info["pose"]["y_m"]) == pytest.approx((100.0, 85.0), abs=1e-6)
+    _, info = env.reset(seed=0, start=StartPose(road_id=0, heading_rad=0.3, arc_m=15.0))
+    assert (info["pose"]["x_m"], info["pose"]["y_m"]) == pytest.approx((15.0, 0.0), abs=1e-6)

@@ -60,7 +60,9 @@ class BatteryConfig:
 @dataclass(frozen=True)
 class StartPose:
     """Where an episode starts: on ``road_id`` (``arc_m`` along it) or leaving ``node_id``;
-    ``heading_rad`` picks the direction (default: along the road, or a random branch);
+    ``heading_rad`` picks the direction (default: along the road, or a random branch): on a
+    road, the way along which the road heads closest to it at ``arc_m`` from where that way
+    starts (a curved road's two ways may both head within 90 deg of it);
     ``offset_m`` to the right of the road. All None: a random road, ``DEFAULT_START_ARC_M`` from an end."""
 
     road_id: int | None = None
@@ -153,10 +155,9 @@ class PatrolEnv:
         roads = self.world.roads
         if start.road_id is not None:
             leg = Leg(start.road_id, True)
-            if start.heading_rad is not None:
-                _, heading = leg_point(roads, leg, start.arc_m)
-                if abs(float(wrap_angle_rad(heading - start.heading_rad))) > math.pi / 2:
-                    leg = leg.reversed()
+            if start.heading_rad is not None:  # the way along which the road at arc_m heads closest to it
+                leg = min((leg, leg.reversed()), key=lambda way: abs(float(wrap_angle_rad(
+                    leg_point(roads, way, start.arc_m)[1] - start.heading_rad))))
             return leg, start.arc_m
         if start.node_id is not None:
             branches = roads.branches(start.node_id)
