@@ -41,7 +41,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import MISSING, asdict, dataclass, fields
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 MESSAGES_VERSION = 3
 """Version of this table (see the module docstring); every older version still decodes."""
@@ -72,6 +72,16 @@ INSTRUCTION_STATUSES = ("queued", "active", "done", "missed", "replaced", "cance
 """What became of an instruction: taken into the controller's queue; steering (its zone
 reached, or at once for a turn at the next crossing); carried out; its zone left without
 carrying it out; replaced by a newer turn at the next crossing; cleared by the operator."""
+
+
+class FaultReport(NamedTuple):
+    """A fault raised inside a tick, before it becomes a :class:`Fault` message."""
+
+    kind: str
+    """One of :data:`FAULT_KINDS`."""
+    severity: str
+    """One of :data:`SEVERITIES`."""
+    detail: str
 
 
 class MessageError(ValueError):

@@ -35,7 +35,7 @@ import numpy as np
 
 from uavpatrol.link.base import CameraFrame, DroneLink
 from uavpatrol.runtime.bus import MessageBus
-from uavpatrol.messages import Fault, FrameInfo, Operator, PredictionInfo, Status
+from uavpatrol.messages import Fault, FaultReport, FrameInfo, Operator, PredictionInfo, Status
 from uavpatrol.runtime.pilot import Pilot, TickResult
 from uavpatrol.policy.base import Policy
 
@@ -168,11 +168,12 @@ class RuntimeLoop:
         return self.last_tick
 
     def _publish_faults(self, now: float, faults) -> None:
-        faults = list(faults)
+        """Publish :class:`~uavpatrol.messages.FaultReport` s (at most ``MAX_FAULTS_PER_TICK``)."""
+        faults = [FaultReport(*f) for f in faults]
         for kind, severity, detail in faults[:MAX_FAULTS_PER_TICK]:
             self.bus.publish(Fault(time_s=now, fault=kind, severity=severity, detail=detail[:2000]))
         if len(faults) > MAX_FAULTS_PER_TICK:
-            self.bus.publish(Fault(time_s=now, fault=faults[-1][0], severity="warning",
+            self.bus.publish(Fault(time_s=now, fault=faults[-1].kind, severity="warning",
                                    detail=f"{len(faults) - MAX_FAULTS_PER_TICK} more faults this tick"))
 
     def _tick(self, frame: CameraFrame | None) -> None:
@@ -183,7 +184,7 @@ class RuntimeLoop:
             operator.append(replace(self._scheduled.popleft(), time_s=now))
         for message in operator:
             self.bus.publish(message)
-        self._publish_faults(now, [(kind, "fault" if kind == "link_lost" else "warning", detail)
+        self._publish_faults(now, [FaultReport(kind, "fault" if kind == "link_lost" else "warning", detail)
                                    for kind, detail in self.link.take_events()])
         if frame is not None:
             self._on_frame(frame, mono, now)
@@ -247,7 +248,8 @@ class RuntimeLoop:
                 translation=float(np.clip(0.0 if prediction.translation is None else prediction.translation, -1, 1)),
                 latency_ms=(time.perf_counter() - start) * 1e3)
         except Exception as exc:  # noqa: BLE001 - any model failure must become a hold, never a crash
-            self._publish_faults(now, [("policy_error", "fault", f"frame {frame.index}: {type(exc).__name__}: {exc}")])
+            self._publish_faults(now, [FaultReport("policy_error", "fault",
+                                                   f"frame {frame.index}: {type(exc).__name__}: {exc}")])
             return
         self._prediction = info
         self.bus.publish(info)

@@ -32,15 +32,15 @@ from uavpatrol.control.instructions import Instruction, instruction_from_dict
 from uavpatrol.control.state_machine import PatrolEvent, PatrolState
 from uavpatrol.models.decode import Prediction
 from uavpatrol.models.mixture import Mixture
-from uavpatrol.messages import Command, InstructionProgress, Operator, PredictionInfo, Telemetry
+from uavpatrol.messages import Command, FaultReport, InstructionProgress, Operator, PredictionInfo, Telemetry
 from uavpatrol.runtime.watchdog import Watchdog, WatchdogConfig
 
 
 @dataclass(frozen=True)
 class TickResult:
     command: Command
-    faults: tuple[tuple[str, str, str], ...]
-    """(fault kind, severity, detail) raised this tick."""
+    faults: tuple[FaultReport, ...]
+    """The faults raised this tick."""
     link_action: str | None
     """``return`` or ``land`` when the drone must be handed to its autopilot now, else None."""
     step: ControlStep | None
@@ -73,23 +73,23 @@ class Pilot:
         """``stopped`` (operator), or the controller's patrol state."""
         return "stopped" if self.stopped else self.controller.state.value
 
-    def operator(self, message: Operator) -> tuple[tuple[str, str, str], ...]:
+    def operator(self, message: Operator) -> tuple[FaultReport, ...]:
         """Apply one operator message; returns the fault records it gives. A bad instruction
         is refused (``malformed_input``) and changes nothing."""
         action = message.action
         if action == "stop":
             self.stopped = True
             self.controller.handle(PatrolEvent.STOP, "operator")
-            return (("operator_stop", "warning", "operator stop: holding"),)
+            return (FaultReport("operator_stop", "warning", "operator stop: holding"),)
         if action == "resume":
             self.stopped = False
             self.controller.handle(PatrolEvent.RESUME, "operator")
-            return (("operator_stop", "info", "operator resumed"),)
+            return (FaultReport("operator_stop", "info", "operator resumed"),)
         if action == "return":
             self.controller.handle(PatrolEvent.RETURN_HOME, "operator")
             return ()
         if action == "land":
-            return (("failsafe_land", "info", "operator asked to land"),)
+            return (FaultReport("failsafe_land", "info", "operator asked to land"),)
         if message.instruction is None:
             self.controller.clear_instructions()
             return ()
@@ -99,7 +99,7 @@ class Pilot:
                 raise ValueError("an instruction must be a JSON object")
             self.controller.handle(instruction_from_dict(entry))
         except (ValueError, TypeError) as exc:
-            return (("malformed_input", "warning", f"instruction refused: {exc}"),)
+            return (FaultReport("malformed_input", "warning", f"instruction refused: {exc}"),)
         return ()
 
     def tick(self, now_s: float, telemetry: Telemetry | None, frame_time_s: float | None, frame_index: int,
@@ -107,7 +107,7 @@ class Pilot:
         """The command at ``now_s`` [s, flight clock]. ``telemetry.time_s`` must be ``now_s``
         and its ``link_age_s`` the drone's silence; ``frame_time_s`` the latest frame's capture
         time; ``prediction`` the latest prediction (for frame ``prediction.frame_index``)."""
-        faults: list[tuple[str, str, str]] = []
+        faults: list[FaultReport] = []
         link_action = None
         for message in operator:
             faults += self.operator(message)

@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from uavpatrol.control.safety import is_stale
+from uavpatrol.messages import FaultReport
 
 FAILSAFE_ACTIONS = ("return", "land")
 
@@ -52,7 +53,7 @@ class WatchdogConfig:
 class Verdict:
     action: str
     """``fly``, ``hold``, ``return`` or ``land``."""
-    faults: tuple[tuple[str, str, str], ...] = ()
+    faults: tuple[FaultReport, ...] = ()
     """(fault kind, severity, detail) records raised by this tick."""
     failsafe_now: bool = False
     """True on the one tick that must hand the drone to its return / landing."""
@@ -78,28 +79,28 @@ class Watchdog:
         stale = is_stale(now_s, frame_time_s, cfg.stale_input_s)
         if stale and not self._frame_stale:
             age = "no frame yet" if frame_time_s is None else f"last frame {now_s - frame_time_s:.3f} s old"
-            faults.append(("stale_frame", "warning", f"{age} (limit {cfg.stale_input_s:.3f} s): holding"))
+            faults.append(FaultReport("stale_frame", "warning", f"{age} (limit {cfg.stale_input_s:.3f} s): holding"))
         elif not stale and self._frame_stale:
-            faults.append(("stale_frame", "info", "fresh frames again"))
+            faults.append(FaultReport("stale_frame", "info", "fresh frames again"))
         self._frame_stale = stale
 
         silent = last_heard_s is None or now_s - last_heard_s > self.silence_limit_s
         if silent and self._silent_since_s is None:
             self._silent_since_s = now_s if last_heard_s is None else last_heard_s + self.silence_limit_s
-            faults.append(("link_silent", "fault",
-                           f"drone silent for more than {self.silence_limit_s:.1f} s: holding; "
-                           f"{cfg.failsafe_action} in {cfg.failsafe_after_s:.1f} s unless it answers"))
+            faults.append(FaultReport("link_silent", "fault",
+                                      f"drone silent for more than {self.silence_limit_s:.1f} s: holding; "
+                                      f"{cfg.failsafe_action} in {cfg.failsafe_after_s:.1f} s unless it answers"))
         elif not silent and self._silent_since_s is not None:
             self._silent_since_s = None
-            faults.append(("link_silent", "info", "drone heard again"))
+            faults.append(FaultReport("link_silent", "info", "drone heard again"))
 
         failsafe_now = False
         if self._silent_since_s is not None and now_s - self._silent_since_s >= cfg.failsafe_after_s:
             if not self._failsafe_done:
                 self._failsafe_done = True
                 failsafe_now = True
-                faults.append((f"failsafe_{cfg.failsafe_action}", "fault",
-                               f"drone silent for {now_s - self._silent_since_s + self.silence_limit_s:.1f} s"))
+                faults.append(FaultReport(f"failsafe_{cfg.failsafe_action}", "fault",
+                                          f"drone silent for {now_s - self._silent_since_s + self.silence_limit_s:.1f} s"))
             return Verdict(cfg.failsafe_action, tuple(faults), failsafe_now, silent)
         if self._failsafe_done:
             return Verdict(cfg.failsafe_action, tuple(faults), link_silent=silent)
