@@ -43,6 +43,12 @@ import math
 from dataclasses import MISSING, asdict, dataclass, fields
 from typing import ClassVar, NamedTuple
 
+CONTROL_RATE_HZ = 10.0
+"""Ticks per second of the runtime, the controller and the simulator's step [Hz] (the paper's
+10 Hz; the ``rate_hz`` of the 10 Hz messages below)."""
+STALE_INPUT_S = 0.3
+"""Age [s] beyond which a camera frame or a prediction is too old to fly on (three periods):
+the watchdog and the controller then hold."""
 MESSAGES_VERSION = 3
 """Version of this table (see the module docstring); every older version still decodes."""
 MAX_MESSAGE_BYTES = 1_000_000
@@ -220,7 +226,7 @@ class Telemetry(_Message):
     """
 
     kind: ClassVar[str] = "telemetry"
-    rate_hz: ClassVar[float | None] = 10.0
+    rate_hz: ClassVar[float | None] = CONTROL_RATE_HZ
 
     time_s: float
     x_m: float
@@ -266,7 +272,7 @@ class FrameInfo(_Message):
     optional downscaled preview for the station (every 5th frame)."""
 
     kind: ClassVar[str] = "frame"
-    rate_hz: ClassVar[float | None] = 10.0
+    rate_hz: ClassVar[float | None] = CONTROL_RATE_HZ
 
     time_s: float
     index: int
@@ -299,7 +305,7 @@ class PredictionInfo(_Message):
     threshold reads them as they are."""
 
     kind: ClassVar[str] = "prediction"
-    rate_hz: ClassVar[float | None] = 10.0
+    rate_hz: ClassVar[float | None] = CONTROL_RATE_HZ
 
     time_s: float
     frame_index: int
@@ -340,7 +346,7 @@ class Command(_Message):
     """
 
     kind: ClassVar[str] = "command"
-    rate_hz: ClassVar[float | None] = 10.0
+    rate_hz: ClassVar[float | None] = CONTROL_RATE_HZ
 
     time_s: float
     forward_mps: float

@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields
 
+from uavpatrol.messages import CONTROL_RATE_HZ, STALE_INPUT_S
+
 PAPER_MAX_FORWARD_MPS = 10.0
 PAPER_MAX_YAW_RATE_RPS = math.pi / 2
 PAPER_MAX_LATERAL_MPS = 3.0
@@ -30,9 +32,9 @@ class ControllerConfig:
     """
 
     # --- timing ---------------------------------------------------------------------
-    rate_hz: float = 10.0
+    rate_hz: float = CONTROL_RATE_HZ
     """Control rate [Hz]; one command per period."""
-    stale_prediction_s: float = 0.3
+    stale_prediction_s: float = STALE_INPUT_S
     """A prediction older than this [s] gives a zero-velocity hold."""
 
     # --- candidates -------------------------------------------------------------------

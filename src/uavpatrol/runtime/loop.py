@@ -35,7 +35,7 @@ import numpy as np
 
 from uavpatrol.link.base import CameraFrame, DroneLink
 from uavpatrol.runtime.bus import MessageBus
-from uavpatrol.messages import Fault, FaultReport, FrameInfo, Operator, PredictionInfo, Status
+from uavpatrol.messages import CONTROL_RATE_HZ, Fault, FaultReport, FrameInfo, Operator, PredictionInfo, Status
 from uavpatrol.runtime.pilot import Pilot, TickResult
 from uavpatrol.policy.base import Policy
 
@@ -48,7 +48,7 @@ class LoopConfig:
     ``preview_every``-th frame message (0: never); ``duration_s`` ends the loop (None: run
     until :meth:`RuntimeLoop.stop`, or until the patrol is over)."""
 
-    rate_hz: float = 10.0
+    rate_hz: float = CONTROL_RATE_HZ
     preview_every: int = 5
     preview_width_px: int = 320
     duration_s: float | None = None

@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from uavpatrol.control.safety import is_stale
-from uavpatrol.messages import FaultReport
+from uavpatrol.messages import STALE_INPUT_S, FaultReport
 
 FAILSAFE_ACTIONS = ("return", "land")
 
@@ -29,7 +29,7 @@ FAILSAFE_ACTIONS = ("return", "land")
 class WatchdogConfig:
     """Limits [s] of the watchdog; ``failsafe_action`` one of :data:`FAILSAFE_ACTIONS`."""
 
-    stale_input_s: float = 0.3
+    stale_input_s: float = STALE_INPUT_S
     link_silent_s: float = 1.0
     failsafe_after_s: float = 10.0
     failsafe_action: str = "return"

@@ -19,6 +19,7 @@ import numpy as np
 
 from uavpatrol.geometry.camera import CameraIntrinsics, CameraPose
 from uavpatrol.geometry.conventions import wrap_angle_rad
+from uavpatrol.messages import CONTROL_RATE_HZ
 from uavpatrol.sim import dynamics
 from uavpatrol.sim.dynamics import DroneState, DynamicsConfig
 from uavpatrol.sim.navigator import Leg, random_route, random_start_leg
@@ -79,7 +80,7 @@ class EnvConfig:
     hfov_deg: float = 70.0
     altitude_m: float = 60.0
     pitch_from_nadir_rad: float = 0.0
-    dt_s: float = 0.1
+    dt_s: float = 1.0 / CONTROL_RATE_HZ
     dynamics: DynamicsConfig = field(default_factory=DynamicsConfig)
     photometric: PhotometricConfig = field(default_factory=PhotometricConfig)
     gps: GpsConfig = field(default_factory=GpsConfig)
