@@ -95,8 +95,8 @@ def test_an_osmnx_graphml_street_graph(tmp_path):
     assert world.source == "graphml"
     kinds = sorted(junction_kind(world.roads, n) for n in world.roads.nodes)
     assert kinds == ["T", "dead_end", "dead_end", "dead_end"]
-    # the one-way service lane: 0.6 x its class's 4 m is below a lane, so one lane's 3.2 m
-    assert sorted((r.name, r.width_m) for r in world.roads.roads) == [("Lane", 3.2), ("Street", 9.0), ("Street", 9.0)]
+    # the one-way service lane: as wide as its class (a one-way street is a whole street)
+    assert sorted((r.name, r.width_m) for r in world.roads.roads) == [("Lane", 4.0), ("Street", 9.0), ("Street", 9.0)]
     lane = next(r for r in world.roads.roads if r.name == "Lane")
     assert lane.length_m == pytest.approx(111.17, abs=0.01)  # not there and back
 

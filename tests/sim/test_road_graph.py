@@ -75,13 +75,13 @@ def test_a_dual_carriageway_crossing_is_one_crossroads_of_one_wide_road(tmp_path
             ([21, 4, 14, 22], {"highway": "residential", "name": "Street"})]
     net = write_osm(tmp_path / "dual.osm", nodes, ways)
     assert kinds(net) == ["X", "bend", "bend", "dead_end", "dead_end", "dead_end", "dead_end"]
-    # each carriageway: primary one-way without lanes -> 0.6 x 14 m = 8.4 m and 1 lane; merged along
-    # their middle (y = 0): the widest gap between them (15.2 m at the widest of 21 samples) + half of
-    # each, 2 + 2 lanes
+    # each carriageway: primary one-way without lanes -> the class's 14 m and half its 4 lanes; merged
+    # along their middle (y = 0): the widest gap between them (15.23 m at the widest of 21 samples)
+    # + half of each, 2 + 2 lanes
     assert main_roads(net) == [
-        ((-300.0, 0.0), (-200.0, 0.0), 100.0, 14.0, 4), ((-200.0, 0.0), (0.0, 0.0), 200.0, 23.63, 4),
+        ((-300.0, 0.0), (-200.0, 0.0), 100.0, 14.0, 4), ((-200.0, 0.0), (0.0, 0.0), 200.0, 29.23, 4),
         ((0.0, -200.0), (0.0, 0.0), 200.0, 7.0, 2), ((0.0, 0.0), (0.0, 200.0), 200.0, 7.0, 2),
-        ((0.0, 0.0), (200.0, 0.0), 200.0, 23.63, 4), ((200.0, 0.0), (300.0, 0.0), 100.0, 14.0, 4)]
+        ((0.0, 0.0), (200.0, 0.0), 200.0, 29.23, 4), ((200.0, 0.0), (300.0, 0.0), 100.0, 14.0, 4)]
 
 
 def test_a_junction_cluster_is_one_crossing(tmp_path):

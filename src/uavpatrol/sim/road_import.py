@@ -80,8 +80,6 @@ MINOR_SERVICES = {"parking_aisle", "driveway", "drive-through"}
 MAPPED_WITH_ROADS = {"sidewalk", "crossing", "traffic_island"}
 """``footway=*`` / ``cycleway=*`` kinds left out: sidewalks, crossings and cycle lanes mapped
 as ways of their own beside or across a road that is already there."""
-ONEWAY_WIDTH_SHARE = 0.6
-"""A one-way carriageway without a ``lanes`` tag is this share of its class's width."""
 LANE_WIDTH_M = 3.2
 
 
@@ -118,8 +116,7 @@ def road_attributes(tags: dict, highways: tuple[str, ...] = DEFAULT_HIGHWAYS) ->
         if "width" not in tags and lanes > 0:
             width = max(width, LANE_WIDTH_M * lanes)
     elif is_oneway(tags) and lanes > 0:
-        lanes = max(1, lanes // 2)
-        width = max(LANE_WIDTH_M, ONEWAY_WIDTH_SHARE * width)
+        lanes = max(1, lanes // 2)  # as wide as the class: a one-way street is a whole street
     width = parse_width_m(tags.get("width")) or min(width, MAX_WIDTH_M)
     surface = SURFACE_TAGS.get(tags.get("surface", ""), surface)
     sidewalk_tag = tags.get("sidewalk")
