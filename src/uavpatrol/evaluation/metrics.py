@@ -38,11 +38,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uavpatrol.geometry.conventions import direction_from_angle
 from uavpatrol.models.mixture import Mixture, candidates
 
 CANDIDATE_THRESHOLD = 0.6
 """Relative density above which a grid run is a candidate in evaluation (authors' script)."""
-DIRECTION_TOLERANCE = (math.pi / 12) / (math.pi / 2)
+DIRECTION_TOLERANCE = float(direction_from_angle(math.pi / 12))
 """pi/12 in normalised direction units (= 1/6)."""
 TRANSLATION_TOLERANCE = 0.2
 """Normalised translation tolerance of T accuracy."""

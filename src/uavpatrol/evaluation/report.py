@@ -25,6 +25,7 @@ from uavpatrol.evaluation.metrics import (
     ModelOutputs, accuracy_by_tolerance, table_row, width_masks, width_split,
 )
 from uavpatrol.evaluation.random_baseline import RANDOM_SEEDS, random_baseline
+from uavpatrol.geometry.conventions import direction_from_angle
 
 SCHEMA = "uavpatrol.evaluation/1"
 
@@ -145,7 +146,7 @@ def json_safe(obj):
 
 def fig4_comparison(models: list[ScoredModel], labels: Labels) -> dict:
     """D accuracy at :data:`FIG4_TOLERANCES_DEG` for the UAVPatrolNet and resnet6 models present."""
-    tolerances = np.asarray(FIG4_TOLERANCES_DEG) / 90.0
+    tolerances = direction_from_angle(np.radians(FIG4_TOLERANCES_DEG))
     entries = [
         {"name": m.name, "model_type": m.model_type,
          "accuracy": accuracy_by_tolerance(m.outputs, labels, tolerances).tolist()}

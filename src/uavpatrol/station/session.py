@@ -25,7 +25,7 @@ import math
 import threading
 from dataclasses import dataclass, replace
 
-from uavpatrol.control.instructions import Instruction
+from uavpatrol.control.instructions import LEFT_RAD, RIGHT_RAD, Instruction
 from uavpatrol.control.phrases import PhraseError, parse_phrase
 from uavpatrol.control.state_machine import PatrolEvent
 from uavpatrol.messages import Operator
@@ -35,7 +35,7 @@ from uavpatrol.station.maps import MapView
 log = logging.getLogger(__name__)
 
 MAX_INSTRUCTIONS = 100
-TURN_RAD = {"left": math.pi / 2, "straight": 0.0, "right": -math.pi / 2}
+TURN_RAD = {"left": LEFT_RAD, "straight": 0.0, "right": RIGHT_RAD}
 BUTTON_ACTIONS = {"stop": "stop", "resume": "resume", "return_home": "return"}
 
 
