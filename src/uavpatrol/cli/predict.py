@@ -49,6 +49,7 @@ def prediction_record(image: str, prediction, threshold: float) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    from uavpatrol.control.safety import is_finite_prediction
     from uavpatrol.data.dataset import read_image
     from uavpatrol.models.predictor import Predictor
 
@@ -59,5 +60,8 @@ def run(args: argparse.Namespace) -> int:
             (prediction,) = predictor.predict_views([image])
         else:
             (prediction,) = predictor.predict_frames([image])
-        print(json.dumps(prediction_record(name, prediction, args.threshold)), flush=True)
+        if not is_finite_prediction(prediction):
+            raise UserError(f"the model answered {name} with non-finite numbers (NaN or infinity), which JSON cannot "
+                            "hold; retrain or re-export the model")
+        print(json.dumps(prediction_record(name, prediction, args.threshold), allow_nan=False), flush=True)
     return 0

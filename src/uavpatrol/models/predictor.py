@@ -63,7 +63,8 @@ class Predictor:
         """Load a RUN folder (its best.pt), a .pt checkpoint, or a .onnx file.
 
         ``device`` applies to PyTorch checkpoints, ``intra_op_threads`` to ONNX Runtime.
-        Raises UserError (naming the file) for a missing or foreign file.
+        Raises UserError (naming the file) for a missing or foreign file, or one whose
+        outputs the decoder cannot read (:meth:`checked`).
         """
         from uavpatrol.models.checkpoint import model_from_checkpoint, read_checkpoint, resolve_checkpoint_path
 
@@ -74,13 +75,26 @@ class Predictor:
             backend = OnnxBackend(path, intra_op_threads)
             meta = backend.metadata
             return cls(backend, meta["model_name"], DecodeSpec.from_model_args(meta["model_args"]),
-                       source=str(path), metadata=meta)
+                       source=str(path), metadata=meta).checked()
         file = resolve_checkpoint_path(path)
         ckpt = read_checkpoint(file)
         model = model_from_checkpoint(ckpt, file)
         meta = {k: ckpt[k] for k in ("model_name", "model_args", "data_stats", "epoch", "best_val_loss") if k in ckpt}
         return cls(TorchBackend(model, device), ckpt["model_name"], DecodeSpec.from_model_args(ckpt["model_args"]),
-                   source=str(file), metadata=meta)
+                   source=str(file), metadata=meta).checked()
+
+    def checked(self) -> Predictor:
+        """This predictor, once it has answered a zero batch with outputs the decoder reads;
+        UserError (one line, naming the file) for a model whose outputs are not a uavpatrol
+        network's (other names, other shapes, or a run that fails)."""
+        try:
+            self.predict_batch(np.zeros((1, 3, 100, 400), np.float32))
+        except Exception as exc:  # noqa: BLE001 - whatever a foreign graph raises, the user gets one line
+            detail = " ".join(str(exc).split())[:300]
+            raise UserError(f"model {self.source} does not answer as a uavpatrol network ({type(exc).__name__}: "
+                            f"{detail}); give a RUN folder, .pt or .onnx that `uavpatrol train` or "
+                            "`uavpatrol export` wrote") from exc
+        return self
 
     def predict_batch(self, batch: np.ndarray) -> list[Prediction]:
         """Already preprocessed (B, 3, 100, 400) float32 inputs -> B predictions."""
