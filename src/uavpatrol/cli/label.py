@@ -33,8 +33,9 @@ def _add_method_options(parser) -> None:
 def register(subparsers) -> None:
     label = subparsers.add_parser("label", help="auto-label a navigator video into a training dataset")
     label.add_argument("video", help="video file, or a folder of frames (sorted by name)")
-    boxes = label.add_mutually_exclusive_group(required=True)
-    boxes.add_argument("--box", metavar="X,Y,W,H", help="navigator box in the start frame [px]")
+    boxes = label.add_mutually_exclusive_group()
+    boxes.add_argument("--box", metavar="X,Y,W,H",
+                       help="navigator box in the start frame [px] (without any box option: draw it on a local page)")
     boxes.add_argument("--box-file", metavar="FILE", help="file holding X,Y,W,H")
     boxes.add_argument("--box-from-truth", metavar="TRUTH_CSV", help="take the box from a simulator truth.csv")
     label.add_argument("--out", required=True, help="output dataset folder")
@@ -45,6 +46,8 @@ def register(subparsers) -> None:
                        help="first frame to label, the one the box refers to (default 0); for a video "
                             "whose navigator appears later")
     label.add_argument("--quiet", action="store_true", help="no progress bar")
+    label.add_argument("--port", type=int, default=8766, help="port of the box-drawing page (default 8766; 0: any)")
+    label.add_argument("--no-browser", action="store_true", help="only print the box-drawing page's address")
     _add_method_options(label)
     label.set_defaults(handler=run_label)
 
@@ -80,10 +83,42 @@ def register(subparsers) -> None:
     exp.set_defaults(handler=run_export)
 
 
+def _drawn_box(args):
+    """The box the user draws on the local page for the start frame."""
+    import webbrowser
+
+    from uavpatrol.labeling.first_box import FirstBoxServer
+    from uavpatrol.labeling.frames import FrameSource
+    from uavpatrol.labeling.pipeline import validate_box
+
+    with FrameSource(args.video) as source:
+        frame = next((bgr for k, bgr, _ in source if k == args.start_frame), None)
+        if frame is None:
+            raise UserError(f"{args.video} has no frame {args.start_frame}; give a smaller --start-frame")
+    height, width = frame.shape[:2]
+    try:
+        server = FirstBoxServer(frame, args.start_frame, lambda box: validate_box(box, width, height, args.start_frame),
+                                args.port).start()
+    except OSError as exc:
+        raise UserError(f"cannot serve the box page on port {args.port}: {exc.strerror}; give another --port "
+                        "or give the box with --box X,Y,W,H") from exc
+    print(f"draw the navigator's box in frame {args.start_frame} at {server.url} (Ctrl-C to stop)", flush=True)
+    if not args.no_browser:
+        webbrowser.open(server.url)
+    try:
+        box = server.wait()
+    finally:
+        server.stop()
+    print(f"box: --box {','.join(f'{v:g}' for v in box)}", flush=True)
+    return box
+
+
 def _box(args, frame: int = 0):
     from uavpatrol.labeling.batch import parse_box
     from uavpatrol.labeling.truth import first_box
 
+    if not (args.box or args.box_file or args.box_from_truth):
+        return _drawn_box(args)
     if args.box:
         return parse_box(args.box, "--box")
     if args.box_file:

@@ -40,7 +40,6 @@ from pathlib import Path
 import numpy as np
 
 from uavpatrol.errors import UserError
-from uavpatrol.geometry.homography import apply_homography
 from uavpatrol.labeling.crops import crop_ahead
 from uavpatrol.labeling.frames import FrameSource
 from uavpatrol.labeling.labels import (MIN_MOTION_PX_AT_REFERENCE, LabelRules, beyond_stop_distance,
@@ -98,6 +97,7 @@ class _Point:
     certain: bool
     score: float
     to_first: np.ndarray
+    from_first: np.ndarray
     matches: int = 1 << 30
     inliers: int = 1 << 30
     reprojection_px: float = 0.0
@@ -111,15 +111,17 @@ class _Segment:
 
     def add(self, frame: int, centre, certain: bool, score: float, pair=None) -> None:
         if pair is None:
-            self.points[frame] = _Point(frame, centre, certain, score, np.eye(3))
+            self.points[frame] = _Point(frame, centre, certain, score, np.eye(3), np.eye(3))
         else:
-            self.points[frame] = _Point(frame, centre, certain, score, self.points[frame - 1].to_first @ pair.matrix,
+            to_first = self.points[frame - 1].to_first @ pair.matrix
+            self.points[frame] = _Point(frame, centre, certain, score, to_first, np.linalg.inv(to_first),
                                         pair.matches, pair.inliers, pair.reprojection_px)
 
     def warped(self, frame: int, into: int) -> np.ndarray:
         """The centre of ``frame`` seen in frame ``into``."""
         point = self.points[frame]
-        return apply_homography(np.linalg.solve(self.points[into].to_first, point.to_first), point.centre)
+        u, v, w = self.points[into].from_first @ (point.to_first @ (point.centre[0], point.centre[1], 1.0))
+        return np.array((u / w, v / w))
 
     def forget_before(self, frame: int) -> None:
         for old in [f for f in self.points if f < frame]:
@@ -158,7 +160,8 @@ class LabelSummary:
         return self.frames / self.seconds if self.seconds > 0 else math.nan
 
 
-def _validate_box(box, width: int, height: int, frame: int = 0):
+def validate_box(box, width: int, height: int, frame: int = 0):
+    """UserError unless ``box = (x, y, w, h)`` [px] is finite, at least 3x3 and inside the frame."""
     x, y, w, h = box
     if not all(math.isfinite(v) for v in box):
         raise UserError(f"navigator box {tuple(box)} holds a value that is not a finite number; "
@@ -342,7 +345,7 @@ def label_video(source_path, box, out_dir, config: LabelConfig = LabelConfig(), 
         if source.frame_count and start_frame >= source.frame_count:
             raise UserError(f"start frame {start_frame} lies beyond the end of {source_path} "
                             f"({source.frame_count} frames)")
-        _validate_box(box, source.width_px, source.height_px, start_frame)
+        validate_box(box, source.width_px, source.height_px, start_frame)
         writer = DatasetWriter(out_dir, config.image_format)
         labeller = _Labeller(config, writer, source.width_px, source.height_px, box, road_widths or {})
         frames, status, message, running = 0, "complete", "", True
