@@ -122,20 +122,21 @@ def _env(args):
 
 
 def run(args: argparse.Namespace) -> int:
+    from uavpatrol.cli.controller_file import load_controller_config
+    from uavpatrol.control.config import ControllerConfig
+    from uavpatrol.patrol.session import PatrolRequest, patrol_to_folder
     from uavpatrol.policy.road_edges import DEFAULT_EDGE_REFINEMENT
-    from uavpatrol.patrol.session import patrol_to_folder
     from uavpatrol.sim.world import load_world
 
-    from uavpatrol.cli.controller_file import load_controller_config
-
-    controller = load_controller_config(args.controller) if args.controller else None
+    controller = load_controller_config(args.controller) if args.controller else ControllerConfig()
     world = load_world(args.world, highways=_highways(args.highways))
-    report = patrol_to_folder(world, args.model, args.out, args.route, args.instructions, args.seed,
-                              controller_config=controller, env_config=_env(args), video=not args.no_video,
-                              map_px=args.map_px, threads=args.threads, progress=not args.no_progress,
-                              route_length_m=args.route_length, turns=args.turns,
-                              edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT,
-                              corners=args.corner_instructions, on_warning=lambda text: print(f"warning: {text}", file=sys.stderr))
+    request = PatrolRequest(
+        policy=args.model, route=args.route, instructions=args.instructions, seed=args.seed,
+        route_length_m=args.route_length, turns=args.turns, corners=args.corner_instructions,
+        edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT, controller=controller, env=_env(args),
+        video=not args.no_video, map_px=args.map_px, threads=args.threads, progress=not args.no_progress)
+    report = patrol_to_folder(world, request, args.out,
+                              on_warning=lambda text: print(f"warning: {text}", file=sys.stderr))
     print(f"direction score {report['direction_score']:.1%}, translation score {report['translation_score']:.1%}, "
           f"{report['distance_m']:.0f} m, completed {report['completed']}, instructions "
           f"{report['instructions_followed']}/{report['instructions_total']}"

@@ -12,6 +12,7 @@ replay OUT/flight.jsonl`` replays it).
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from uavpatrol.control.config import ControllerConfig
@@ -76,23 +77,48 @@ def fly(world, policy, route: Route, map_instructions, timed, controller_config:
     return result
 
 
-def patrol_to_folder(world, policy_spec: str, out: Path, route_spec: str = "auto", instructions: str | None = None,
-                     seed: int | None = None, controller_config: ControllerConfig | None = None,
-                     env_config: EnvConfig | None = None, video: bool = True, map_px: int = 1024,
-                     threads: int | None = None, progress: bool = True, route_length_m: float = 1000.0,
-                     turns: int = 3, edges: EdgeRefinementConfig | None = DEFAULT_EDGE_REFINEMENT,
-                     on_warning=None, corners: bool = False) -> dict:
+@dataclass(frozen=True)
+class PatrolRequest:
+    """What one patrol flies and what its folder keeps (``uavpatrol patrol``'s options)."""
+
+    policy: str
+    """``oracle`` (at the true pose) or a model file / RUN folder."""
+    route: str = "auto"
+    """``auto`` (generated from the world and ``seed``) or a route.json path."""
+    instructions: str | None = None
+    """An instructions file; None: the route's own map instructions."""
+    seed: int | None = None
+    """Route and GPS-noise seed; None: the world's seed (0 for a road file)."""
+    route_length_m: float = 1000.0
+    turns: int = 3
+    """Junction instructions of an ``auto`` route."""
+    corners: bool = False
+    """A map instruction on every sharp corner of the route as well (listed under
+    ``corner_instructions`` in the report)."""
+    edges: EdgeRefinementConfig | None = DEFAULT_EDGE_REFINEMENT
+    """The road-edge refinement of a model's prediction (None: the network alone)."""
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    video: bool = True
+    """Write ``video.mp4`` with the prediction overlay."""
+    map_px: int = 1024
+    """Size of ``route.png`` (0: none)."""
+    threads: int | None = None
+    """ONNX Runtime's intra-op threads (None: its default)."""
+    progress: bool = True
+    """Show a progress bar."""
+
+
+def patrol_to_folder(world, request: PatrolRequest, out: Path, on_warning=None) -> dict:
     """Fly one patrol and write its folder; returns the report. ``on_warning`` is given
-    each warning (a sentence) before the flight; the report keeps them under ``warnings``.
-    ``corners``: a map instruction on every sharp corner of the route as well (the report
-    lists them under ``corner_instructions``)."""
-    seed = (world.seed or 0) if seed is None else seed
-    controller_config = controller_config or ControllerConfig()
-    env_config = env_config or EnvConfig()
-    policy = load_policy(policy_spec, world, threads, edges, oracle_at="truth")
-    route = load_route(route_spec, world, seed, route_length_m, turns)
-    map_instructions, timed = route_instructions(instructions, route)
-    at_corners = list(corner_instructions(route, world.roads)) if corners else []
+    each warning (a sentence) before the flight; the report keeps them under ``warnings``."""
+    seed = (world.seed or 0) if request.seed is None else request.seed
+    controller_config, env_config = request.controller, request.env
+    video, map_px, progress, policy_spec = request.video, request.map_px, request.progress, request.policy
+    policy = load_policy(request.policy, world, request.threads, request.edges, oracle_at="truth")
+    route = load_route(request.route, world, seed, request.route_length_m, request.turns)
+    map_instructions, timed = route_instructions(request.instructions, route)
+    at_corners = list(corner_instructions(route, world.roads)) if request.corners else []
     map_instructions = list(map_instructions) + at_corners
     warnings = instruction_placement_warnings(map_instructions, world.roads)
     for warning in warnings if on_warning is not None else ():

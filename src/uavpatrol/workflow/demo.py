@@ -108,12 +108,12 @@ def _evaluation(config: DemoConfig, model: Path, test_dirs, steps: Steps) -> dic
 
 
 def _patrol(config: DemoConfig, model: Path, steps: Steps) -> dict:
-    from uavpatrol.patrol.session import patrol_to_folder
+    from uavpatrol.patrol.session import PatrolRequest, patrol_to_folder
     from uavpatrol.sim.world import load_world
 
     steps.start(f"fly a 1 km patrol with 3 instructions in held-out world {config.patrol_world}")
-    report = patrol_to_folder(load_world(config.patrol_world), str(model), config.out / "patrol",
-                              threads=min(config.threads, 1))
+    report = patrol_to_folder(load_world(config.patrol_world), PatrolRequest(str(model), threads=min(config.threads, 1)),
+                              config.out / "patrol")
     print(f"  direction score {report['direction_score']:.1%}, translation score {report['translation_score']:.1%}, "
           f"instructions {report['instructions_followed']}/{report['instructions_total']}, "
           f"completed {report['completed']}")
