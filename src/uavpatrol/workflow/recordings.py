@@ -9,13 +9,17 @@ its auto-labeled dataset (``uavpatrol label``), laid out as::
 The labels come from the auto-labeler, never from the simulator's truth; truth is used
 only to measure the labels (``metrics.json``). Each stage's folder is written
 atomically, so a killed build restarted with the same arguments skips the finished
-recordings and redoes only the unfinished one.
+recordings and redoes only the unfinished one. The worker processes die with the build
+(on Linux the kernel kills them when their parent dies, even by SIGKILL), so a killed
+build leaves no worker filming or writing on its own.
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 import os
+import signal
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, replace
@@ -194,7 +198,7 @@ def build_recordings(specs: list[RecordingSpec], root, workers: int = 2, progres
                file=sys.stderr, disable=not progress)
     if todo:
         workers = max(1, min(workers, len(todo)))
-        with ProcessPoolExecutor(max_workers=workers, initializer=_quiet_worker) as pool:
+        with ProcessPoolExecutor(max_workers=workers, initializer=_worker_start, initargs=(os.getpid(),)) as pool:
             futures = {pool.submit(record, spec, root): spec for spec in todo}
             for future in as_completed(futures):
                 spec = futures[future]
@@ -214,9 +218,23 @@ def build_recordings(specs: list[RecordingSpec], root, workers: int = 2, progres
     return [labeled_dir(root, s) for s in specs]
 
 
-def _quiet_worker() -> None:
+PR_SET_PDEATHSIG = 1
+"""prctl(2) option: the signal this process gets when its parent dies."""
+
+
+def _worker_start(parent_pid: int) -> None:
+    _die_with_parent(parent_pid)
     # Each worker process stays on one core: workers, not threads, use the machine.
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import cv2
 
     cv2.setNumThreads(1)
+
+
+def _die_with_parent(parent_pid: int) -> None:
+    """SIGKILL this process when its parent dies (Linux prctl; elsewhere nothing), and exit
+    now if the parent died before that was set."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent_pid:
+        os._exit(1)
