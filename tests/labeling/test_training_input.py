@@ -45,6 +45,14 @@ def test_an_interrupted_labelling_is_refused_unless_allowed(clip, tmp_path):
     assert len(warnings) == 1 and "interrupted" in warnings[0]
 
 
+def test_train_refuses_an_interrupted_folder_and_names_the_option(clip, tmp_path, capsys):
+    out = _labelled(clip, tmp_path / "ds")
+    meta = json.loads((out / "meta.json").read_text())
+    (out / "meta.json").write_text(json.dumps({**meta, "status": "interrupted"}))
+    assert main(["train", "--data", str(out), "--out", str(tmp_path / "run"), "--epochs", "1", "--no-progress"]) == 2
+    assert "--allow-unfinished" in capsys.readouterr().err
+
+
 def test_rejected_frames_are_left_out(clip, tmp_path):
     out = _labelled(clip, tmp_path / "ds")
     frames = [int(r["frame"]) for r in read_table(out / "labels.csv")]

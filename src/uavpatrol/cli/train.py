@@ -64,6 +64,8 @@ def register(subparsers) -> None:
                         "often (default 0: uniform)")
     p.add_argument("--freeze-batchnorm", action="store_true",
                    help="keep the batch-norm statistics of --init (fine-tuning on a few recordings)")
+    p.add_argument("--allow-unfinished", action="store_true",
+                   help="also train on label folders whose labelling was interrupted (warned; refused by default)")
     p.add_argument("--lr-schedule", default="constant", choices=["constant", "cosine"],
                    help="constant lr, or cosine decay to 5%% of --lr over the epochs (default constant)")
     p.set_defaults(handler=run)
@@ -87,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     config = TrainConfig(
         data=tuple(args.data), out=args.out, model=args.model, model_args=model_args, init=args.init,
         frame_step=args.frame_step, balance=args.balance, lr_schedule=args.lr_schedule,
-        freeze_batchnorm=args.freeze_batchnorm,
+        freeze_batchnorm=args.freeze_batchnorm, allow_unfinished=args.allow_unfinished,
         val_data=tuple(args.val_data), val_fraction=args.val_fraction, epochs=args.epochs,
         batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device, threads=args.threads,
         progress=not args.no_progress, loss=loss, augment=augment,

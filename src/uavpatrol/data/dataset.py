@@ -121,7 +121,7 @@ def load_recording(folder, frame_step: int = 1, allow_unfinished: bool = False) 
     status = labelling_status(folder)
     if status is not None and status not in FINISHED_STATUSES and not allow_unfinished:
         raise UserError(f"{folder} was not labelled to the end (status {status!r} in its meta.json); label the "
-                        f"video again, or allow unfinished folders to train on its labels anyway")
+                        f"video again, or give `uavpatrol train --allow-unfinished` to train on its labels anyway")
     with open(labels, newline="") as f:
         reader = csv.DictReader(f)
         missing = [c for c in REQUIRED_COLUMNS if c not in (reader.fieldnames or [])]

@@ -73,6 +73,9 @@ class TrainConfig:
     freeze_batchnorm: bool = False
     """Keep the batch-norm running statistics of ``init`` (fine-tuning on a few recordings:
     re-estimated there, they cost the shipped model 28 points of D accuracy on another world)."""
+    allow_unfinished: bool = False
+    """Train on label folders whose labelling did not run to the end (meta.json status
+    ``interrupted`` or ``failed``), with a warning; refused otherwise."""
 
     def __post_init__(self):
         if not self.data:
@@ -162,9 +165,11 @@ def _train(config: TrainConfig, ctx: distributed.DistContext) -> dict:
         if ctx.is_main:
             print(f"warning: {text}", file=sys.stderr, flush=True)
 
-    recordings = load_recordings(config.data, config.frame_step, on_warning=warn)
+    recordings = load_recordings(config.data, config.frame_step, on_warning=warn,
+                                 allow_unfinished=config.allow_unfinished)
     if config.val_data:
-        train_recs, val_recs = recordings, load_recordings(config.val_data, on_warning=warn)
+        train_recs, val_recs = recordings, load_recordings(config.val_data, on_warning=warn,
+                                                           allow_unfinished=config.allow_unfinished)
     else:
         train_recs, val_recs = split_by_recording(recordings, config.val_fraction, config.seed)
     stats = {"train": data_statistics(train_recs), "validation": data_statistics(val_recs), "left_out": left_out}
