@@ -1,29 +1,34 @@
 """Algorithm 1 end to end: frames in, labelled dataset folder out.
 
 For each frame ``k`` the tracker finds the navigator centre ``c_k`` and the matcher the
-homography ``H_{k-1<-k}``. Every frame ``i`` whose crop is usable waits as a *reference*
-with its chained homography ``H_{i<-k} = H_{i<-k-1} H_{k-1<-k}``; the first frame ``k``
-whose warped centre ``H_{i<-k} c_k`` lies at least the minimum motion away from ``c_i``
-becomes its pair frame and gives its label (:mod:`uavpatrol.labeling.labels`). So every
-frame can be labelled, not only every twentieth. A broken chain (no homography), a lost
-navigator, the stop rule or the end of the video turn waiting references into skipped
-frames with the reason; nothing gets a made-up label. A lost navigator is looked for
-again in each later frame (``fast``), so labelling resumes after a black stretch.
+homography ``H_{k-1<-k}``. Frames tracked with unbroken homographies form a *segment*,
+in which any frame's centre can be seen from any other frame through the chained
+homographies. Every frame ``i`` whose crop is usable waits as a *reference* until a later
+certain frame ``k`` lies far enough from it: half the minimum motion when the segment
+reaches half the minimum motion behind ``i`` as well, else the full minimum motion. Its
+label is the slope at ``i`` of a quadratic fitted to the certain centres of that window,
+all seen from frame ``i`` (:func:`uavpatrol.labeling.labels.tangent_from_track`): the
+walk's direction at frame ``i``, not the chord's halfway to ``k``. So every frame can be
+labelled, not only every twentieth. A broken chain (no homography), a lost navigator,
+the stop rule or the end of the video turn waiting references into skipped frames with
+the reason; nothing gets a made-up label. A lost navigator is searched for in each later
+frame (:class:`~uavpatrol.labeling.reacquire.NavigatorSearch`, both methods); the track
+resumes, as a new segment, once they are found with confidence.
 
 Methods (measured by ``uavpatrol bench label`` on 900-frame 1920x1080 simulator clips,
 world seeds 600 nadir / 601 oblique 45 deg, photometric effects on; docs/benchmarks.md):
 
 * ``fast`` (default): :class:`~uavpatrol.labeling.tracker.PatchTracker` on full-resolution
-  grayscale inside a small window around the position predicted from the camera motion,
+  grayscale inside a small window around the position predicted from the camera motion
+  (blurred copies of the key patch for motion-blurred frames),
   :class:`~uavpatrol.labeling.matching.FlowMatcher` at 480 px width, decoding in a
   background thread. Chosen because it is both faster and more accurate than the
-  paper's method: 33-54 frames/s with decoding on this shared 2-core machine, 100 % of
-  labels within 5 deg (median 0.4 / 0.9 deg), 93-96 % coverage. Whole-pixel CSRT boxes
+  paper's method (docs/benchmarks.md). Whole-pixel CSRT boxes
   cost ~2 deg per label over a 20 px pair; sub-pixel matching and flow do not. Tried and
   dropped: LK with 400 corners, a 15 px window and 3 levels (3x slower, no more accurate);
   frame-to-frame templates (0.03 px/frame drift, 2.5 deg bias); a key patch refreshed from
   blurred frames (lost the navigator in long blur episodes). No direction smoothing: the
-  pair already spans ~20 frames, and smoothing lags behind turns.
+  fit already spans ~20 px of walk.
 * ``sift-full``: the paper's method: CSRT on full-resolution colour frames, SIFT matching
   on full-resolution frames, 3-value direction averaging. About 1.5 s a frame on an idle
   core, 10 s a frame on this machine under load: hundreds of times slower.

@@ -1,6 +1,6 @@
 """Navigator trackers: where the navigator's centre lies in each new frame.
 
-Two trackers share one small interface (:meth:`start`, :meth:`update`):
+Two trackers share one small interface (:meth:`start`, :meth:`update`, :meth:`restart`):
 
 * :class:`CsrtTracker`, the paper's choice: OpenCV's CSRT on full-resolution colour
   frames. Its box is integer-valued, so its centre jitters by about half a pixel.
