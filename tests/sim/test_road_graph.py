@@ -141,3 +141,12 @@ def test_patrollable_classes():
     assert parse_highways("residential, service") == ("residential", "service")
     with pytest.raises(ValueError, match="unknown highway class 'freeway'"):
         parse_highways("residential,freeway")
+
+
+def test_a_sharp_corner_between_two_ways_stays_a_node(tmp_path):
+    nodes = {1: (-100.0, 0.0), 2: (0.0, 0.0), 3: (0.0, 100.0), 4: (100.0, 100.0), 5: (170.0, 130.0)}
+    road = {"highway": "residential", "name": "Road"}
+    # 90 deg at nodes 2 and 3: corners; 23 deg at node 4: joined away
+    net = write_osm(tmp_path / "corner.osm", nodes, [([1, 2], road), ([2, 3], road), ([3, 4], road), ([4, 5], road)])
+    assert kinds(net) == ["bend", "bend", "dead_end", "dead_end"]
+    assert [r[2] for r in main_roads(net)] == [100.0, 100.0, 176.16]

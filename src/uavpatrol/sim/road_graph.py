@@ -22,7 +22,8 @@ The rules, in the order applied (each with its constant):
    :data:`PARALLEL_M` of each other (both one-way) or :data:`ISLAND_M` (any) become one
    road along their middle, as wide as both carriageways and the gap between them.
 7. **Pass-through nodes**: where exactly two pieces with the same attributes meet, they
-   become one road.
+   become one road, unless the way on turns there by
+   :data:`~uavpatrol.sim.roads.CORNER_MIN_TURN_RAD` or more (a sharp corner stays a node).
 
 Bridges and tunnels are kept apart by the importer (a node two ways on different
 ``layer`` s both pass through is two nodes), and every rule above only joins nodes that a
@@ -35,6 +36,8 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+
+from uavpatrol.sim.roads import CORNER_MIN_TURN_RAD
 
 MERGE_NODES_M = 2.0
 ROUNDABOUT_RADIUS_M = 30.0
@@ -313,6 +316,21 @@ def _same_road(p: Piece, q: Piece) -> bool:
     return p.attrs == q.attrs and p.highway == q.highway and p.roundabout == q.roundabout
 
 
+def _leaving_heading(points: np.ndarray, look_m: float = 5.0) -> float:
+    dist = np.linalg.norm(points - points[0], axis=1)
+    beyond = np.nonzero(dist >= look_m)[0]
+    target = points[beyond[0]] if len(beyond) else points[-1]
+    return math.atan2(target[1] - points[0][1], target[0] - points[0][0])
+
+
+def _turn_rad(arriving: Piece, leaving: Piece) -> float:
+    """How much the way on turns [rad, 0 = straight] from ``arriving`` (ending at the node) into
+    ``leaving`` (starting there), over each one's first 5 m (as :meth:`RoadNetwork.corners`)."""
+    back = _leaving_heading(arriving.points_m[::-1])
+    on = _leaving_heading(leaving.points_m)
+    return math.pi - abs(math.remainder(back - on, 2 * math.pi))
+
+
 def _join_pass_through(pieces: list[Piece]) -> list[Piece]:
     alive = dict(enumerate(pieces))
     at: dict[int, set[int]] = {}
@@ -332,6 +350,8 @@ def _join_pass_through(pieces: list[Piece]) -> list[Piece]:
             continue
         first = p if p.b == node else p.reversed()
         second = q if q.a == node else q.reversed()
+        if _turn_rad(first, second) >= CORNER_MIN_TURN_RAD:
+            continue
         joined = replace(first, b=second.b, points_m=np.vstack([first.points_m, second.points_m[1:]]),
                          oneway=first.oneway and second.oneway)
         for k in (k1, k2):
