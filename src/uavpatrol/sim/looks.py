@@ -14,8 +14,9 @@ the labels, stay the same: what a network trained on it can rely on is the road.
   (the far ground in a pitched view).
 - **Vignetting**: light falling off toward the corners.
 
-The shadow mask is drawn at a quarter of the frame's resolution and blurred (soft edges);
-everything folds into one gain map and one offset, so a 1920x1080 frame costs a few ms.
+The shadow mask is drawn at a quarter of the frame's resolution and blurred (soft edges),
+multiplied there with the smooth vignetting and haze gain and scaled up once; everything
+folds into one gain image and one offset, so a 1920x1080 frame costs a few ms.
 Pure numpy + cv2 (no I/O).
 """
 
@@ -124,18 +125,24 @@ class Look:
         rows = np.linspace(1.0, 0.5, height_px, dtype=np.float32)[:, None]  # top of the frame: far ground
         haze_share = haze * rows
         self.vignetting = float(rng.uniform(*config.vignetting))
-        self._gain = vignette_gain(width_px, height_px, self.vignetting) * (1.0 - haze_share)
+        gain = vignette_gain(width_px, height_px, self.vignetting) * (1.0 - haze_share)
         self._offset = np.clip(haze_share[..., None] * HAZE_BGR, 0, 255).astype(np.uint8)
         self._offset = np.ascontiguousarray(np.broadcast_to(self._offset, (height_px, width_px, 3)))
-        self._static_gain = self._gain_image(self._gain)
+        self._static_gain = self._gain_image(gain)
+        s = SHADOW_MASK_DOWNSCALE
+        self._small_size = (-(-width_px // s), -(-height_px // s))
+        self._small_gain = cv2.resize(gain, self._small_size, interpolation=cv2.INTER_AREA)
 
-    @staticmethod
-    def _gain_image(gain: np.ndarray) -> np.ndarray:
+    def _gain_image(self, gain: np.ndarray) -> np.ndarray:
+        """A (H, W, 3) uint8 gain image (255 = 1) from a gain map at full or at the mask's resolution."""
         g = np.clip(gain * 255.0 + 0.5, 0, 255).astype(np.uint8)
+        if g.shape != (self.height_px, self.width_px):
+            g = cv2.resize(g, (self.width_px, self.height_px), interpolation=cv2.INTER_LINEAR)
         return cv2.merge([g, g, g])
 
     def shadow_mask(self, image_from_ground: np.ndarray, footprint_m: np.ndarray) -> np.ndarray | None:
-        """Light kept (H, W) float32 in [1 - darkness, 1] under the shadows seen in the frame; None if none."""
+        """Light kept, float32 in [1 - darkness, 1], under the shadows seen in the frame, at the mask's
+        resolution (a quarter of the frame's, rounded up); None if no shadow is in view."""
         if not len(self.shadows_m):
             return None
         centre = footprint_m.mean(axis=0)
@@ -150,14 +157,12 @@ class Look:
         if not in_front.any():
             return None
         s = SHADOW_MASK_DOWNSCALE
-        small_w, small_h = -(-self.width_px // s), -(-self.height_px // s)
-        mask = np.zeros((small_h, small_w), np.uint8)
+        mask = np.zeros(self._small_size[::-1], np.uint8)
         polygons = apply_homography(image_from_ground, corners).reshape(-1, 4, 2)[in_front]
         polygons = np.clip(np.round(((polygons + 0.5) / s - 0.5) * 8), -2**24, 2**24).astype(np.int32)
         cv2.fillPoly(mask, list(polygons), 255, cv2.LINE_AA, 3)
         mask = cv2.GaussianBlur(mask, (0, 0), 1.0)
-        full = cv2.resize(mask, (self.width_px, self.height_px), interpolation=cv2.INTER_LINEAR)
-        return 1.0 - (self.shadow_darkness / 255.0) * full.astype(np.float32)
+        return 1.0 - (self.shadow_darkness / 255.0) * mask.astype(np.float32)
 
     def apply(self, frame_bgr: np.ndarray, image_from_ground: np.ndarray, footprint_m: np.ndarray) -> np.ndarray:
         """The frame with this look (a new array): colour, shadows, vignetting and haze.
@@ -169,6 +174,6 @@ class Look:
             raise ValueError(f"frame shape {frame_bgr.shape} is not ({self.height_px}, {self.width_px}, 3)")
         out = cv2.transform(frame_bgr, self.matrix)
         shadow = self.shadow_mask(np.asarray(image_from_ground, float), np.asarray(footprint_m, float))
-        gain = self._static_gain if shadow is None else self._gain_image(self._gain * shadow)
+        gain = self._static_gain if shadow is None else self._gain_image(self._small_gain * shadow)
         out = cv2.multiply(out, gain, scale=1.0 / 255.0)
         return cv2.add(out, self._offset)
