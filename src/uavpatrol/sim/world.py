@@ -32,8 +32,6 @@ from uavpatrol.sim.shapefile_roads import read_shapefile
 from uavpatrol.sim.tiles import TileDrawer
 
 DEFAULT_ORIGIN_LAT_LON = (47.397742, 8.545594)  # PX4 SITL's default home, so simulated GPS agrees with it
-ROAD_FILE_KINDS = {".osm": "OpenStreetMap XML", ".pbf": "OpenStreetMap PBF", ".geojson": "GeoJSON", ".json": "GeoJSON",
-                   ".shp": "shapefile", ".gpkg": "GeoPackage", ".graphml": "OSMnx GraphML"}
 ROAD_FILES_TEXT = ".osm, .osm.pbf, .geojson, .shp, .gpkg or .graphml"
 
 
