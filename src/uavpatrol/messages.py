@@ -264,6 +264,24 @@ class Telemetry(_Message):
         _flag("armed", self.armed)
         _number("link_age_s", self.link_age_s, 0.0)
 
+    @classmethod
+    def at_position(cls, time_s: float, position_m, yaw_rad: float, battery_fraction: float = 1.0) -> "Telemetry":
+        """A report of only what the controller reads: time [s], position (x, y) [m], heading
+        [rad] and battery in [0, 1] (at rest, on the ground)."""
+        x_m, y_m = position_m
+        return cls(time_s=time_s, x_m=x_m, y_m=y_m, altitude_m=0.0, yaw_rad=yaw_rad, forward_mps=0.0,
+                   right_mps=0.0, battery_percent=100.0 * battery_fraction)
+
+    @property
+    def position_m(self) -> tuple[float, float]:
+        """``(x_m, y_m)``: where the drone reports itself [m, local ENU]; GPS, so approximate."""
+        return (self.x_m, self.y_m)
+
+    @property
+    def battery_fraction(self) -> float:
+        """Battery charge in [0, 1]."""
+        return self.battery_percent / 100.0
+
 
 @dataclass(frozen=True)
 class FrameInfo(_Message):

@@ -6,7 +6,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavpatrol.control.command import HOLD, Telemetry
+from uavpatrol.control.command import HOLD
+from uavpatrol.messages import Telemetry
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.controller import (
     PatrolController, choose_candidate, confidence, instructed_side_candidates, lone_component_mean_density,
@@ -51,7 +52,7 @@ def test_known_mixture_gives_known_candidate_and_target():
 
 def test_known_mixture_gives_known_commands_from_rest():
     controller = patrolling()
-    commands = [controller.step(Telemetry(0.1 * i, (0, 0), NORTH), prediction(LONE, 0.125), 0.1 * i).command
+    commands = [controller.step(Telemetry.at_position(0.1 * i, (0, 0), NORTH), prediction(LONE, 0.125), 0.1 * i).command
                 for i in range(200)]
     # step 1: low-pass 0.1 x 7.761 = 0.776 m/s capped by 3 m/s^2 -> 0.3; lateral by 4 m/s^2 -> 0.4;
     # yaw rate 0.6/s x 0.3173 rad = 0.1904 rad/s, within 3 rad/s^2 x 0.1 s
@@ -61,7 +62,7 @@ def test_known_mixture_gives_known_commands_from_rest():
 
 
 def step_with(controller, mixture, yaw=NORTH, position=(0.0, 0.0), t=0.0):
-    return controller.step(Telemetry(t, position, yaw), prediction(mixture), t)
+    return controller.step(Telemetry.at_position(t, position, yaw), prediction(mixture), t)
 
 
 @pytest.mark.parametrize("mixture,turn,expected", [
@@ -115,7 +116,7 @@ def test_no_candidate_stops_forward_motion_but_keeps_centring():
     flat = Mixture(np.array([0.25, 0.25, 0.25, 0.25]), np.array([-0.6, -0.2, 0.2, 0.6]))
     assert candidates(flat, 0.3) == []
     config = ControllerConfig(speed_smoothing=0.0, max_lateral_accel_mps2=50.0)
-    out = patrolling(config).step(Telemetry(0, (0, 0), NORTH), prediction(flat, -0.1), 0.0)
+    out = patrolling(config).step(Telemetry.at_position(0, (0, 0), NORTH), prediction(flat, -0.1), 0.0)
     assert out.command.as_tuple() == pytest.approx((0.0, -1.2, 0.0))
 
 
@@ -144,12 +145,12 @@ def test_a_retired_controller_key_reads_at_its_neutral_value_only():
 def test_stale_prediction_gives_a_hold(age_s, holds):
     controller = patrolling()
     for i in range(20):
-        controller.step(Telemetry(0.1 * i, (0, 0), NORTH), prediction(LONE), 0.1 * i)
-    out = controller.step(Telemetry(2.0 + age_s, (0, 0), NORTH), prediction(LONE), 2.0)
+        controller.step(Telemetry.at_position(0.1 * i, (0, 0), NORTH), prediction(LONE), 0.1 * i)
+    out = controller.step(Telemetry.at_position(2.0 + age_s, (0, 0), NORTH), prediction(LONE), 2.0)
     assert (out.command == HOLD) is holds
     assert out.mode.startswith("hold: stale prediction") is holds
     assert out.state is PatrolState.PATROLLING
-    assert patrolling().step(Telemetry(0, (0, 0), NORTH)).command == HOLD  # no prediction at all
+    assert patrolling().step(Telemetry.at_position(0, (0, 0), NORTH)).command == HOLD  # no prediction at all
 
 
 mixtures = st.builds(
@@ -171,7 +172,7 @@ def test_limits_and_accelerations_are_never_exceeded(frames, config):
         if extra in ("left", "right"):
             controller.handle(Button(extra))
         t = 0.1 * i
-        out = controller.step(Telemetry(t, (0, 0), NORTH + 0.3 * i), prediction(mixture, translation),
+        out = controller.step(Telemetry.at_position(t, (0, 0), NORTH + 0.3 * i), prediction(mixture, translation),
                               t - (1.0 if extra == "stale" else 0.0))
         c = out.command
         assert abs(c.forward_mps) <= config.max_forward_mps
@@ -201,7 +202,7 @@ def fly_home(controller, position, yaw, battery=1.0, steps=600):
     """Integrate the commands with ideal kinematics until the drone lands; return (steps, position)."""
     x, y = position
     for i in range(steps):
-        out = controller.step(Telemetry(0.1 * i, (x, y), yaw, battery), prediction(LONE), 0.1 * i)
+        out = controller.step(Telemetry.at_position(0.1 * i, (x, y), yaw, battery), prediction(LONE), 0.1 * i)
         if out.state is PatrolState.LANDED:
             return i, (x, y), out
         east, north = body_to_world_velocity(out.command.forward_mps, out.command.right_mps, yaw)
@@ -211,7 +212,7 @@ def fly_home(controller, position, yaw, battery=1.0, steps=600):
 
 def test_low_battery_and_return_command_fly_home_and_land():
     controller = patrolling(home=(10.0, -20.0))
-    out = controller.step(Telemetry(0.0, (200.0, 100.0), 0.0, 0.15), prediction(LONE), 0.0)
+    out = controller.step(Telemetry.at_position(0.0, (200.0, 100.0), 0.0, 0.15), prediction(LONE), 0.0)
     assert out.state is PatrolState.RETURNING and out.mode == "returning: battery 15%"
     steps, (x, y), landed = fly_home(controller, (200.0, 100.0), 0.0, battery=0.15)
     assert math.dist((x, y), (10.0, -20.0)) <= 5.0
@@ -224,14 +225,14 @@ def test_low_battery_and_return_command_fly_home_and_land():
 
 def test_operator_stop_holds_even_on_the_way_home():
     controller = patrolling()
-    controller.step(Telemetry(0.0, (100.0, 0.0), 0.0, 0.1), prediction(LONE), 0.0)
+    controller.step(Telemetry.at_position(0.0, (100.0, 0.0), 0.0, 0.1), prediction(LONE), 0.0)
     assert controller.state is PatrolState.RETURNING
     controller.handle(Button.STOP)
     for i in range(1, 5):  # the low battery does not fire again and override the stop
-        out = controller.step(Telemetry(0.1 * i, (100.0, 0.0), 0.0, 0.1), prediction(LONE), 0.1 * i)
+        out = controller.step(Telemetry.at_position(0.1 * i, (100.0, 0.0), 0.0, 0.1), prediction(LONE), 0.1 * i)
         assert out.state is PatrolState.PAUSED and out.command == HOLD
     controller.handle(Button.RESUME)
-    assert controller.step(Telemetry(1.0, (100.0, 0.0), 0.0, 0.1)).state is PatrolState.RETURNING
+    assert controller.step(Telemetry.at_position(1.0, (100.0, 0.0), 0.0, 0.1)).state is PatrolState.RETURNING
 
 
 def test_config_validation_names_the_field():
@@ -393,9 +394,9 @@ def test_a_held_turn_weights_the_networks_translation(weight):
     the hold all of it."""
     fast = dict(max_lateral_accel_mps2=50.0, max_yaw_accel_rps2=50.0, max_forward_accel_mps2=50.0)
     controller = turned_east(ControllerConfig(turn_hold_s=6.0, turn_hold_translation_weight=weight, **fast))
-    step = controller.step(Telemetry(4.0, (20.0, 20.0), 0.0), prediction(AHEAD, 0.1), 4.0)
+    step = controller.step(Telemetry.at_position(4.0, (20.0, 20.0), 0.0), prediction(AHEAD, 0.1), 4.0)
     assert step.command.right_mps == pytest.approx(1.2 * weight)
-    step = controller.step(Telemetry(9.3, (60.0, 20.0), 0.0), prediction(AHEAD, 0.1), 9.3)
+    step = controller.step(Telemetry.at_position(9.3, (60.0, 20.0), 0.0), prediction(AHEAD, 0.1), 9.3)
     assert step.command.right_mps == pytest.approx(1.2)
 
 

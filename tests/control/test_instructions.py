@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from uavpatrol.control.command import Telemetry
+from uavpatrol.messages import Telemetry
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.instructions import (
     Button, Instruction, InstructionQueue, button_command, instruction_from_dict, line_right_m,
@@ -14,7 +14,7 @@ NORTH, WEST = math.pi / 2, math.pi
 
 
 def at(x, y, yaw, t=0.0):
-    return Telemetry(t, (x, y), yaw)
+    return Telemetry.at_position(t, (x, y), yaw)
 
 
 @pytest.mark.parametrize("telemetry,point,line_yaw,right_m", [

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from uavpatrol.control import safety
-from uavpatrol.control.command import HOLD, Command, Telemetry
+from uavpatrol.control.command import HOLD, Command
+from uavpatrol.messages import Telemetry
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.controller import PatrolController
 from uavpatrol.models.mixture import Mixture
@@ -31,7 +32,7 @@ def test_finite_targets_still_ramp_by_one_period_of_acceleration():
 def _patrol(prediction, steps=50):
     controller = PatrolController(ControllerConfig())
     controller.handle("start")
-    return [controller.step(Telemetry(0.1 * i, (0.0, 0.0), math.pi / 2), prediction, 0.1 * i) for i in range(steps)]
+    return [controller.step(Telemetry.at_position(0.1 * i, (0.0, 0.0), math.pi / 2), prediction, 0.1 * i) for i in range(steps)]
 
 
 @pytest.mark.parametrize("prediction", [
@@ -51,7 +52,7 @@ def test_a_finite_prediction_after_nans_ramps_up_from_rest():
     controller.handle("start")
     bad = SimpleNamespace(mixture=LONE, translation=NAN)
     for i in range(5):
-        controller.step(Telemetry(0.1 * i, (0.0, 0.0), math.pi / 2), bad, 0.1 * i)
-    good = controller.step(Telemetry(0.5, (0.0, 0.0), math.pi / 2), SimpleNamespace(mixture=LONE, translation=0.125),
+        controller.step(Telemetry.at_position(0.1 * i, (0.0, 0.0), math.pi / 2), bad, 0.1 * i)
+    good = controller.step(Telemetry.at_position(0.5, (0.0, 0.0), math.pi / 2), SimpleNamespace(mixture=LONE, translation=0.125),
                            0.5)
     assert good.command.as_tuple() == pytest.approx((0.3, 0.4, 0.1903996))

@@ -5,7 +5,7 @@ import sys
 import pytest
 
 from uavpatrol.control.config import ControllerConfig
-from uavpatrol.control.command import Telemetry
+from uavpatrol.messages import Telemetry
 from uavpatrol.control.safety import limit_breach
 from uavpatrol.errors import UserError
 from uavpatrol.link.geo import GeoOrigin
@@ -52,8 +52,8 @@ def test_user_limits_reach_the_controller_and_its_safety_layer():
     assert config.max_distance_from_home_m == 400.0 and config.low_battery_fraction == 0.3
     assert safety_limits(ControllerConfig()) == ControllerConfig()
 
-    assert limit_breach(Telemetry(0.0, (0.0, 0.0), 0.0), (0.0, 0.0), config) is None
-    assert limit_breach(Telemetry(0.0, (60.0, 0.0), 0.0), (0.0, 0.0), config) == "outside the geofence"
+    assert limit_breach(Telemetry.at_position(0.0, (0.0, 0.0), 0.0), (0.0, 0.0), config) is None
+    assert limit_breach(Telemetry.at_position(0.0, (60.0, 0.0), 0.0), (0.0, 0.0), config) == "outside the geofence"
     with pytest.raises(UserError, match="max_forward_mps"):
         safety_limits(ControllerConfig(), max_speed_mps=20.0)
 

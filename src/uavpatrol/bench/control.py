@@ -38,8 +38,8 @@ def run(args):
 
     from uavpatrol.bench import BenchResult
     from uavpatrol.models.shipped import DEFAULT_MODEL
-    from uavpatrol.control.command import Telemetry
     from uavpatrol.control.config import ControllerConfig
+    from uavpatrol.messages import Telemetry
     from uavpatrol.control.controller import PatrolController
     from uavpatrol.control.instructions import Button
     from uavpatrol.models import registry
@@ -50,7 +50,7 @@ def run(args):
     from uavpatrol.sim.env import EnvConfig, PatrolEnv
     from uavpatrol.sim.world import load_world
 
-    env = PatrolEnv(load_world(0), EnvConfig())
+    env = PatrolEnv(load_world(0), EnvConfig(observation_order="bgr"))
     frame, info = env.reset(seed=0)
     frames = [frame]
     for _ in range(49):
@@ -71,7 +71,7 @@ def run(args):
         steps, total, control = args.control_steps, [], []
         for i in range(steps + 20):
             now = 0.1 * i
-            telemetry = Telemetry(now, (info["pose"]["x_m"], info["pose"]["y_m"]), 0.01 * i)
+            telemetry = Telemetry.at_position(now, (info["pose"]["x_m"], info["pose"]["y_m"]), 0.01 * i)
             frame = frames[i % len(frames)]
             tic = time.perf_counter()
             prediction = flight_prediction(predictor, frame, DEFAULT_EDGE_REFINEMENT)

@@ -34,11 +34,12 @@ import math
 from dataclasses import dataclass
 
 from uavpatrol.control import safety
-from uavpatrol.control.command import HOLD, Command, Telemetry
+from uavpatrol.control.command import HOLD, Command
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.instructions import Button, Instruction, InstructionQueue, button_command, line_right_m
 from uavpatrol.control.state_machine import PatrolEvent, PatrolState, PatrolStateMachine, Transition
 from uavpatrol.geometry.conventions import DIRECTION_FULL_SCALE_RAD, wrap_angle_rad
+from uavpatrol.messages import Telemetry
 from uavpatrol.models.mixture import Candidate, Mixture, candidates
 
 

@@ -28,9 +28,9 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 from uavpatrol.control.config import ControllerConfig
-from uavpatrol.control.command import Telemetry
 from uavpatrol.control.state_machine import PatrolEvent
 from uavpatrol.geometry.conventions import DIRECTION_FULL_SCALE_RAD, wrap_angle_rad
+from uavpatrol.messages import Telemetry
 
 LEFT_RAD = math.pi / 2
 RIGHT_RAD = -math.pi / 2

@@ -14,9 +14,10 @@ import math
 
 import numpy as np
 
-from uavpatrol.control.command import HOLD, Command, Telemetry
+from uavpatrol.control.command import HOLD, Command
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.geometry.conventions import wrap_angle_rad
+from uavpatrol.messages import Telemetry
 
 
 def is_stale(now_s: float, prediction_time_s: float | None, max_age_s: float) -> bool:

@@ -22,10 +22,10 @@ instruction (``instruction`` messages), and the label of the instruction steerin
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from uavpatrol.control import safety
-from uavpatrol.control.command import HOLD, Telemetry as ControlTelemetry
+from uavpatrol.control.command import HOLD
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.controller import ControlStep, PatrolController
 from uavpatrol.control.instructions import Instruction, instruction_from_dict
@@ -113,6 +113,8 @@ class Pilot:
             faults += self.operator(message)
             if message.action == "land":
                 link_action = "land"
+        if telemetry is not None and telemetry.time_s != now_s:
+            telemetry = replace(telemetry, time_s=now_s)  # the controller's clock is the tick's
         last_heard = None if telemetry is None else now_s - telemetry.link_age_s
         verdict = self.watchdog.update(now_s, frame_time_s, last_heard)
         faults += verdict.faults
@@ -126,7 +128,7 @@ class Pilot:
         if telemetry is not None and not self.stopped:
             # low battery and the geofence are checked while held too; the return they start
             # needs no camera, so only a silent link holds it
-            self.controller.check_limits(_control_telemetry(now_s, telemetry))
+            self.controller.check_limits(telemetry)
         returning = self.controller.state is PatrolState.RETURNING
         step = None
         held = ("stop" if self.stopped else verdict.action if verdict.action in ("return", "land")
@@ -138,12 +140,11 @@ class Pilot:
             # rest, not from what it asked for before the hold
             self.controller.held()
         else:
-            control_telemetry = _control_telemetry(now_s, telemetry)
             prediction_time = None
             model_input = None
             if prediction is not None and prediction.frame_index == frame_index:
                 model_input, prediction_time = prediction_from_info(prediction), frame_time_s
-            step = self.controller.step(control_telemetry, model_input, prediction_time)
+            step = self.controller.step(telemetry, model_input, prediction_time)
             command = step.command
             state = step.state
             if state is PatrolState.PATROLLING:
@@ -169,10 +170,6 @@ class Pilot:
 
     def _label(self, instruction_id: int) -> str:
         return self.controller.instructions.instruction(instruction_id).describe()[:200]
-
-
-def _control_telemetry(now_s: float, telemetry: Telemetry) -> ControlTelemetry:
-    return ControlTelemetry(now_s, (telemetry.x_m, telemetry.y_m), telemetry.yaw_rad, telemetry.battery_percent / 100.0)
 
 
 _STATUS = {"queued": "queued", "activated": "active", "done": "done", "missed": "missed", "replaced": "replaced",
