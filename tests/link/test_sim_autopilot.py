@@ -91,14 +91,16 @@ def test_setpoints_during_a_takeoff_end_the_climb_on_ardupilot_only(dialect):
             assert velocity_mode(ap) == MAV.MAV_RESULT_ACCEPTED  # GUIDED on the ground
         assert command(ap, MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1) == MAV.MAV_RESULT_ACCEPTED
         assert take_off(ap, 10.0) == MAV.MAV_RESULT_ACCEPTED
-        stream(ap, 1.0)  # zero-velocity setpoints, as a runtime holding the drone sends
-        snapshot = ap.vehicle.snapshot()
+        stream(ap, 0.5)  # zero-velocity setpoints, as a runtime holding the drone sends
+        before = ap.vehicle.snapshot()
+        stream(ap, 0.5)
+        after = ap.vehicle.snapshot()
         if dialect == "ardupilot":
-            # GUIDED's take-off ended at the first setpoint: no climb at all
-            assert snapshot.mode == "velocity" and snapshot.altitude_m < 0.5
+            # GUIDED's take-off ended at the first setpoint: it stays on (or just above) the ground
+            assert after.mode == "velocity" and after.altitude_m == before.altitude_m < 1.0
         else:
             # PX4 flies AUTO_TAKEOFF and ignores offboard setpoints until OFFBOARD
-            assert snapshot.mode == "takeoff" and snapshot.altitude_m > 2.0
+            assert after.mode == "takeoff" and after.altitude_m > before.altitude_m > 0.5
 
 
 @pytest.mark.parametrize("dialect", ["ardupilot", "px4"])

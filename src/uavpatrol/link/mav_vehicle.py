@@ -21,6 +21,12 @@ Where a flight depends on it, each dialect behaves as its autopilot does:
   :data:`ARDUPILOT_GUID_TIMEOUT_S` (GUID_TIMEOUT), then the vehicle stops and stays GUIDED.
 - Both: a refused arm (pre-arm checks failing) comes with a STATUSTEXT giving the reason
   (:data:`mavproto.PREARM_TEXT`) before its COMMAND_ACK (ArduPilot FAILED, PX4 DENIED).
+
+For third-party clients (MAVSDK, QGroundControl) it also keeps the few parameters they
+set or read (:data:`PARAMETERS`: PARAM_SET / PARAM_REQUEST_READ / PARAM_REQUEST_LIST,
+answered by PARAM_VALUE; a PX4 NAV_TAKEOFF without an altitude climbs to
+``MIS_TAKEOFF_ALT``), sends HOME_POSITION at 1 Hz and reports its sensors healthy in
+SYS_STATUS.
 """
 
 from __future__ import annotations
@@ -41,6 +47,11 @@ TELEMETRY_RATE_HZ = 10.0
 PX4_OFFBOARD_LOSS_S = 1.0
 PX4_OFFBOARD_ENTRY_S = 0.5
 ARDUPILOT_GUID_TIMEOUT_S = 3.0
+PARAMETERS = {"px4": {"MIS_TAKEOFF_ALT": 2.5, "COM_OF_LOSS_T": PX4_OFFBOARD_LOSS_S},
+              "ardupilot": {"GUID_TIMEOUT": ARDUPILOT_GUID_TIMEOUT_S, "PILOT_TKOFF_ALT": 0.0}}
+"""The parameters each dialect keeps, with their defaults (the autopilots' own)."""
+HEALTHY_SENSORS = 1 | 2 | 4 | 8 | 32
+"""SYS_STATUS sensor bits reported present, enabled and healthy: gyro, accel, mag, baro, GPS."""
 HOME_AMSL_M = 488.0
 """Home altitude above mean sea level [m] (PX4 SITL's default), so AMSL and relative differ."""
 _MAV = mavutil.mavlink
@@ -58,6 +69,8 @@ class MavlinkVehicleEndpoint:
         self.vehicle, self.autopilot = vehicle, autopilot
         default = PX4_OFFBOARD_LOSS_S if autopilot == "px4" else ARDUPILOT_GUID_TIMEOUT_S
         self.setpoint_timeout_s = default if setpoint_timeout_s is None else setpoint_timeout_s
+        self.parameters = dict(PARAMETERS[autopilot])
+        self.parameters["COM_OF_LOSS_T" if autopilot == "px4" else "GUID_TIMEOUT"] = self.setpoint_timeout_s
         self._conn = mavutil.mavlink_connection(device, source_system=1, source_component=1, robust_parsing=True)
         self._send_lock = threading.Lock()
         self._closing = threading.Event()
@@ -108,8 +121,8 @@ class MavlinkVehicleEndpoint:
                    round(east * 100), round(down * 100), round(math.degrees(mp.ned_from_yaw(s.yaw_rad)) % 360 * 100))
         self._send("attitude_send", ms, s.roll_rad, s.pitch_rad, mp.ned_from_yaw(s.yaw_rad), 0.0, 0.0,
                    -s.yaw_rate_rps)
-        self._send("sys_status_send", 0, 0, 0, 500, round(s.battery_voltage_v * 1000), -1,
-                   round(s.battery_percent), 0, 0, 0, 0, 0, 0)
+        self._send("sys_status_send", HEALTHY_SENSORS, HEALTHY_SENSORS, HEALTHY_SENSORS, 500,
+                   round(s.battery_voltage_v * 1000), -1, round(s.battery_percent), 0, 0, 0, 0, 0, 0)
 
     def _send_loop(self) -> None:
         period = 1.0 / TELEMETRY_RATE_HZ
@@ -121,6 +134,9 @@ class MavlinkVehicleEndpoint:
                 self._heartbeat(s)
                 self._send("battery_status_send", 0, 0, 0, 2500, [round(s.battery_voltage_v * 1000)] + [65535] * 9,
                            -1, -1, -1, round(s.battery_percent))
+                home = self.vehicle.home
+                self._send("home_position_send", round(home.lat_deg * 1e7), round(home.lon_deg * 1e7),
+                           round(HOME_AMSL_M * 1000), 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0)
             self._telemetry(s)
             self._offboard_loss(s)
             tick += 1
@@ -175,6 +191,24 @@ class MavlinkVehicleEndpoint:
             self._command(msg)
         elif kind == "SET_MODE":
             self._set_mode_number(int(msg.custom_mode), 0, 0)
+        elif kind == "PARAM_SET":
+            name = mp.statustext_of(msg.param_id)
+            if name in self.parameters and math.isfinite(msg.param_value):
+                self.parameters[name] = float(msg.param_value)
+            self._param_value(name)
+        elif kind == "PARAM_REQUEST_READ":
+            names = list(self.parameters)
+            self._param_value(names[msg.param_index] if 0 <= msg.param_index < len(names)
+                              else mp.statustext_of(msg.param_id))
+        elif kind == "PARAM_REQUEST_LIST":
+            for name in self.parameters:
+                self._param_value(name)
+
+    def _param_value(self, name: str) -> None:
+        """PARAM_VALUE of ``name`` (nothing for a parameter this autopilot does not keep)."""
+        if name in self.parameters:
+            self._send("param_value_send", name.encode(), self.parameters[name], _MAV.MAV_PARAM_TYPE_REAL32,
+                       len(self.parameters), list(self.parameters).index(name))
 
     def _command(self, msg) -> None:
         command = msg.command
@@ -184,6 +218,8 @@ class MavlinkVehicleEndpoint:
             self._ack(command, self._set_mode_number(int(msg.param2), int(msg.param2), int(msg.param3)))
         elif command == _MAV.MAV_CMD_NAV_TAKEOFF:
             altitude = msg.param7 - HOME_AMSL_M if self.autopilot == "px4" else msg.param7
+            if self.autopilot == "px4" and not math.isfinite(msg.param7):
+                altitude = self.parameters["MIS_TAKEOFF_ALT"]  # PX4: no altitude given, its default
             self._ack(command, math.isfinite(altitude) and 1.0 <= altitude <= 500.0 and self.vehicle.takeoff(altitude))
         elif command == _MAV.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             self._ack(command, self.vehicle.request_mode("return"))

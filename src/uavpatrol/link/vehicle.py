@@ -21,6 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
+from uavpatrol.link.geo import GeoOrigin
+
 VEHICLE_MODES = ("idle", "takeoff", "hold", "velocity", "return", "land", "landed")
 
 
@@ -50,6 +52,9 @@ class DroneSnapshot:
 
 
 class Vehicle(Protocol):
+    home: GeoOrigin
+    """The WGS84 point of local (0, 0): where the vehicle took off."""
+
     def snapshot(self) -> DroneSnapshot:
         """The latest state."""
 
