@@ -53,24 +53,17 @@ class ControllerConfig:
 
     # --- steering ---------------------------------------------------------------------------
     yaw_gain_per_s: float = 0.6
-    """Yaw rate [rad/s] per radian of chosen direction (the paper's alpha). 0.6 rather than
-    1.0: on 12 tuning worlds (900-911) the learned policy's direction score rose from 90.3 %
-    to 91.9 % and its completed routes from 4 to 5 (translation 94.2 % -> 93.6 %): the
-    network's frame-to-frame direction noise is turned into less heading wander."""
+    """Yaw rate [rad/s] per radian of chosen direction (the paper's alpha); below 1 so that the
+    network's frame-to-frame direction noise becomes less heading wander (docs/controller.md)."""
     turn_yaw_gain_per_s: float = 2.0
     """Yaw rate [rad/s] per radian of chosen direction while an instructed turn is under way
-    (see ``turn_commit_s``): the turn's heading is known, so it is flown briskly (a 90 deg
-    turn in ~1.5 s at the 90 deg/s limit) rather than with the cautious ``yaw_gain_per_s``."""
+    (``turn_commit_s``): its heading is known, so it is flown briskly."""
     turn_speed_mps: float = 4.0
-    """Forward speed limit [m/s] while an instructed turn is under way: at 8 m/s the drone
-    swung several metres past a narrow road's edge before the new road held it."""
+    """Forward speed limit [m/s] while an instructed turn is under way (faster, the drone
+    swings past a narrow road's edge)."""
     lateral_gain_mps: float = 12.0
-    """Lateral speed [m/s] for a predicted translation of 1 (road at the image edge).
-
-    At 60 m a translation of 1 is ~42 m, so 12 m/s closes an offset with a ~3.5 s time
-    constant (and saturates at the 3 m/s limit beyond ~10 m). The authors' 3 m/s took
-    ~14 s: on tuning worlds 900-905 it left the drone metres beside the road for
-    seconds after every curve (translation score 87.4 % vs 89.0 % with 12)."""
+    """Lateral speed [m/s] for a predicted translation of 1 (road at the image edge, ~42 m at
+    60 m): a ~3.5 s time constant, saturating at the 3 m/s limit beyond ~10 m (docs/controller.md)."""
 
     # --- limits (never exceeded) ------------------------------------------------------------
     max_forward_mps: float = PAPER_MAX_FORWARD_MPS
@@ -95,14 +88,11 @@ class ControllerConfig:
     """... and (map instructions) the drone is this far [m] past the point along the heading."""
     instruction_candidate_threshold: float = 0.05
     """Within ``instruction_turn_radius_m`` of a map instruction's point, a weaker run of
-    relative density above this [0-1] on the instructed side also counts as a candidate:
-    the user says a branch is there, so the network's faint evidence for it is enough.
-    (Walkers turn at few of the junctions they pass, so a trained mixture gives a side
-    branch only a few per cent of its weight.)"""
+    relative density above this [0-1] on the instructed side also counts as a candidate: the
+    user says a branch is there, so the network's faint evidence for it is enough."""
     instruction_turn_radius_m: float = 25.0
     """How near [m] the (noisy) position must be to a map instruction's point for weak
-    candidates and committed turns; farther out a faint side run is more likely a field
-    edge than the branch (on tuning worlds a 60 m radius turned the drone into fields)."""
+    candidates and committed turns (farther out a faint side run is more likely a field edge)."""
     instruction_min_turn: float = 0.15
     """... if it is at least this far from straight (normalised direction, 0.15 = 13.5 deg)."""
     turn_commit_s: float = 3.0
@@ -110,60 +100,36 @@ class ControllerConfig:
     up to this long [s] when the branch drops out of the next frames (it leaves the view as
     the drone turns into it), until the heading is within ``instruction_done_rad``."""
     turn_commit_done_rad: float = math.radians(5)
-    """A committed turn ends once the heading is within this angle [rad] of the instruction's.
-    5 deg rather than the 20 deg that consumes an instruction: handed back to the network 20
-    deg off the new road, the drone often read the junction behind it as the road and
-    left the route (tuning worlds 900-919: routes completed 11 -> 15 of 20)."""
+    """A committed turn ends once the heading is within this angle [rad] of the
+    instruction's: finer than ``instruction_done_rad``, so the network is not handed a drone
+    still looking across the junction (docs/controller.md)."""
     map_turn_lead_m: float = 10.0
     """Near a map instruction that asks for a turn, commit to it once its point is this
-    close [m] ahead along the heading (or passed), even while the network shows no branch
-    on that side: the user's map says the branch is there. 10 m leaves room for the GPS
-    error (~2 m bias) and the turn itself; on tuning worlds 900-939 2, 5, 8 and 10 m were
-    equal within the spread (29-30 of 40 completed), and the oracle at an X-junction left
-    a 8 m road for 2.3 s at 5 m, never at 10 m. With ``turn_hold_s`` 6 s the network
-    completed 60 of 80 tuning routes (900-979) at 10 m, 62 at 6 m, 63 at 4 m, but the
-    oracle 80 of 80 at 10 m, 79 at 8 and 6 m, and 38 of 40 (900-939) at 4 m: entering
-    the junction at ~7 m/s, it overshot the later turns, so 10 m stays."""
+    close [m] ahead along the heading (or passed), even while the network shows no branch on
+    that side: the user's map says the branch is there; room for ~2 m of GPS bias and the
+    turn itself (docs/controller.md)."""
     turn_at_point: bool = True
     """Take a map instruction's branch only once its point is within ``map_turn_lead_m``
-    ahead (before that, the straightest candidate), rather than as soon as the network shows
-    it: it does so up to ~20 m before the junction, and turning then cut the corner across
-    the fields (tuning worlds 900-939, with the two constants below: direction score 91.4 %
-    -> 94.2 %, routes completed 28 -> 29 of 40, instructions 96 -> 100 of 120)."""
+    ahead (before that, the straightest candidate), not as soon as the network shows it up to
+    ~20 m before the junction, which cuts the corner (docs/controller.md)."""
     turn_hold_s: float = 12.0
     """For this long [s] after a map instruction's turn has reached the heading the
-    instruction gives (``yaw_rad``; a plain left/right gives none to hold), the branch
-    closest to that heading is followed and steered at most ``turn_hold_rad`` away from
-    it (0: no hold). Handed straight back to the network, a drone that had cut the corner
-    of a junction whose branches are ~40 deg apart read the neighbouring branch as its
-    road. Tuning worlds 900-939 / 940-979: routes completed 30 / 25 of 40 without the
-    hold, 32 / 28 at 6 s; 2 s and 4 s held less (30, 32 / 27); 8 s (with a 4 m lead) the
-    same as 6 s. The oracle completes all 80 with it. 12 s (2026-12-14, with
-    ``turn_hold_translation_weight`` 0): where a 2-4 m path forks off a wide road at
-    30-50 deg, the wide road stays in view for ~80 m and the network, handed back the
-    drone after 6 s (~35 m), centred on it again; tuning worlds 900-979 under three
-    GPS-noise draws: 226 of 240 completed against 209 at 6 s with weight 1 (20 patrols
-    only it completes, 3 only the old one)."""
+    instruction gives (``yaw_rad``; a plain left/right gives none), the branch closest to
+    that heading is followed, steered at most ``turn_hold_rad`` away from it (0: no hold), so
+    that a neighbouring branch or a wide road beside a narrow path is not taken for the road
+    (docs/controller.md)."""
     turn_hold_rad: float = math.radians(10)
-    """Largest angle [rad] the drone is steered away from the held heading (15 deg at 6 s:
-    31 of 40 on worlds 900-939, against 32 at 10 deg)."""
+    """Largest angle [rad] the drone is steered away from the held heading."""
     turn_hold_line_gain_mps_per_m: float = 0.2
     """While a turn's heading is held (``turn_hold_s``), sideways speed [m/s] per metre the
-    instructed line (through the map instruction's point along its heading) lies aside
-    of the (noisy, GPS) position, added to the network's translation command (0: none).
-    Held at the edge of ``turn_hold_rad`` by a network that read the neighbouring branch
-    as its road (~35 deg away), the drone flew 10 deg off the instructed road and left it
-    sideways; the user's point and heading say where the new road runs. Tuning worlds
-    900-979: routes completed 60 of 80 without, 64 at 0.2, 63 at 0.3 (900-939 at 0.3: 32 -> 35);
-    the oracle 80 of 80 either way."""
+    instructed line (through the map instruction's point along its heading) lies aside of the
+    (noisy, GPS) position, added to the translation command (0: none): the user's point and
+    heading say where the new road runs (docs/controller.md)."""
     turn_hold_translation_weight: float = 0.0
-    """Weight [0-1] of the network's translation while a turn's heading is held
-    (``turn_hold_s``); the sideways command is otherwise the line's alone
-    (``turn_hold_line_gain_mps_per_m``). 0: just past a shallow fork onto a narrow path
-    the network's translation points at the wide road beside it (12 m/s x 0.1 = 1.2 m/s
-    towards it, against 0.8 m/s back from the line 4 m off); the user's point and heading
-    say where the path runs. On the 8 tuning worlds with such forks (24 patrols): 16
-    completed at 0 against 7 at 1 with a 6 s hold, 24 against 23 with a 12 s hold."""
+    """Weight [0-1] of the network's translation while a turn's heading is held; 0: the
+    sideways command is the line's alone (``turn_hold_line_gain_mps_per_m``), since past a
+    shallow fork the network's translation points at the wide road beside the path. Set 1 when
+    your map points are rough (docs/flying-safely.md, docs/controller.md)."""
     turn_commit_direction: float = 0.5
     """Largest normalised direction (0.5 = 45 deg) steered while committed to a turn."""
     junction_min_frames: int = 3
