@@ -15,7 +15,7 @@ from uavpatrol.control.controller import (
 )
 from uavpatrol.control.instructions import Button, Instruction
 from uavpatrol.control.state_machine import PatrolState
-from uavpatrol.geometry.conventions import body_to_world_velocity
+from uavpatrol.geometry.conventions import body_to_world_velocity, wrap_angle_rad
 from uavpatrol.models.mixture import Mixture, candidates
 
 NORTH = math.pi / 2
@@ -172,7 +172,8 @@ def test_limits_and_accelerations_are_never_exceeded(frames, config):
         if extra in ("left", "right"):
             controller.handle(Button(extra))
         t = 0.1 * i
-        out = controller.step(Telemetry.at_position(t, (0, 0), NORTH + 0.3 * i), prediction(mixture, translation),
+        heading = float(wrap_angle_rad(NORTH + 0.3 * i))  # as a drone reports it
+        out = controller.step(Telemetry.at_position(t, (0, 0), heading), prediction(mixture, translation),
                               t - (1.0 if extra == "stale" else 0.0))
         c = out.command
         assert abs(c.forward_mps) <= config.max_forward_mps
