@@ -35,7 +35,7 @@ def sim_server(world, seed=0, **config):
     from uavpatrol.sim.server import ServeConfig, SimServer
 
     defaults = dict(sim_port=0, mavlink=None)
-    server = SimServer(PatrolEnv(world, EnvConfig(gps=GpsConfig(enabled=False))),
+    server = SimServer(PatrolEnv(world, EnvConfig(gps=GpsConfig(enabled=False), observation_order="bgr")),
                        ServeConfig(**{**defaults, **config}), seed=seed)
     server.open()
     thread = threading.Thread(target=server.run, daemon=True)

@@ -41,7 +41,7 @@ LEFT_AT_X = Route(start_m=(20.0, 0.0), start_yaw_rad=0.0, start_arc_m=20.0, legs
 
 
 def fly(world, route, instructions, timed=(), max_time_s=60.0):
-    env = PatrolEnv(world, EnvConfig())
+    env = PatrolEnv(world, EnvConfig(observation_order="bgr"))
     return run_patrol(env, route, TruthPolicy(OraclePolicy(world.roads)), ControllerConfig(), instructions,
                       list(timed), PatrolConfig(max_time_s=max_time_s), seed=3)
 
@@ -108,7 +108,7 @@ def test_a_patrol_writes_a_flight_log_that_replays_identically(world, tmp_path):
     """The patrol runs the flight's loop: its log replays through a fresh pilot command for command."""
     from uavpatrol.runtime.replay import replay_log
 
-    env = PatrolEnv(world, EnvConfig())
+    env = PatrolEnv(world, EnvConfig(observation_order="bgr"))
     timed = [TimedInput(3.0, PatrolEvent.STOP, "stop"), TimedInput(4.0, PatrolEvent.RESUME, "resume")]
     result = run_patrol(env, LEFT_AT_X, TruthPolicy(OraclePolicy(world.roads)), ControllerConfig(),
                         list(LEFT_AT_X.instructions), timed, PatrolConfig(max_time_s=20.0), seed=3,

@@ -63,9 +63,9 @@ def time_footage(world, frames: int) -> dict:
 
 
 def time_env(world, steps: int) -> dict:
-    from uavpatrol.sim.env import PatrolEnv
+    from uavpatrol.sim.env import EnvConfig, PatrolEnv
 
-    env = PatrolEnv(world)
+    env = PatrolEnv(world, EnvConfig(observation_order="bgr"))
     _, info = env.reset(seed=0)
     clock = Clock()
     travelled, resets = 0.0, 0

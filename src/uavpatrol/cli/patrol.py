@@ -118,7 +118,7 @@ def _highways(text: str) -> tuple[str, ...]:
 def _env(args):
     from uavpatrol.sim.env import EnvConfig, GpsConfig
 
-    return EnvConfig(altitude_m=args.altitude, gps=GpsConfig(enabled=not args.no_gps_noise))
+    return EnvConfig(altitude_m=args.altitude, gps=GpsConfig(enabled=not args.no_gps_noise), observation_order="bgr")
 
 
 def run(args: argparse.Namespace) -> int:

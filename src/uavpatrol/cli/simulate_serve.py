@@ -54,7 +54,8 @@ def run(args) -> int:
                              start_flying=not args.on_ground, duration_s=args.duration,
                              prearm_wait_s=args.prearm_wait, setpoint_timeout_s=args.setpoint_timeout)
         env = PatrolEnv(load_world(int(args.world) if args.world.isdigit() else args.world),
-                        EnvConfig(altitude_m=args.altitude, gps=GpsConfig(enabled=not args.no_gps_noise)))
+                        EnvConfig(altitude_m=args.altitude, gps=GpsConfig(enabled=not args.no_gps_noise),
+                                  observation_order="bgr"))
     except ValueError as exc:
         raise UserError(str(exc)) from exc
     server = SimServer(env, config, seed=args.seed)

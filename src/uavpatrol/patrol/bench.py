@@ -231,7 +231,7 @@ def _fly_world(task: tuple) -> tuple[str, list[tuple[str, dict]]]:
     for name, (spec, edges) in variants.items():
         policy = load_policy(spec, world, threads, edges, oracle_at="truth")
         try:
-            flown = fly(world, policy, route, instructions, [], controller, EnvConfig(),
+            flown = fly(world, policy, route, instructions, [], controller, EnvConfig(observation_order="bgr"),
                         flight_seed(seed, noise_index))
         except (RuntimeError, ValueError) as exc:
             report = {"error": f"{type(exc).__name__}: {exc}"}

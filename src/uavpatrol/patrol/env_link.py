@@ -30,6 +30,9 @@ class EnvLink(DroneLink):
     name = "simulator"
 
     def __init__(self, env: PatrolEnv):
+        if env.config.observation_order != "bgr":
+            raise ValueError("a patrol's policy takes BGR frames: build its env with "
+                             'EnvConfig(observation_order="bgr")')
         super().__init__()
         self.env = env
         self.expected_telemetry_period_s = env.config.dt_s

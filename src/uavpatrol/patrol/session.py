@@ -98,7 +98,7 @@ class PatrolRequest:
     edges: EdgeRefinementConfig | None = DEFAULT_EDGE_REFINEMENT
     """The road-edge refinement of a model's prediction (None: the network alone)."""
     controller: ControllerConfig = field(default_factory=ControllerConfig)
-    env: EnvConfig = field(default_factory=EnvConfig)
+    env: EnvConfig = field(default_factory=lambda: EnvConfig(observation_order="bgr"))
     video: bool = True
     """Write ``video.mp4`` with the prediction overlay."""
     map_px: int = 1024

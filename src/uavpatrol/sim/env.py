@@ -1,13 +1,18 @@
-"""Closed-loop flight over a simulated world, Gymnasium-style (without depending on gymnasium).
+"""Closed-loop flight over a simulated world: a :class:`gymnasium.Env`.
 
-``PatrolEnv(world, config)``; ``reset(seed=None, start=None) -> (observation, info)``;
+``PatrolEnv(world, config)``; ``reset(seed=None, options=None) -> (observation, info)``
+(``options={"start": StartPose(...)}``, or ``start=`` directly);
 ``step(action) -> (observation, reward, terminated, truncated, info)``. An action is
 ``(forward_mps, right_mps, yaw_rate_rps)`` in the body frame
 (:mod:`uavpatrol.geometry.conventions`: right positive, yaw rate positive = left),
-applied for ``dt_s`` (0.1 s: 10 Hz) through :mod:`uavpatrol.sim.dynamics`. The
-observation is the downward camera's frame (400x225 BGR by default, the same camera
-model and photometric effects as observation footage). ``info`` holds the pose, a noisy
-GPS fix, the battery, the time and the ground truth of the road below.
+applied for ``dt_s`` (0.1 s: 10 Hz) through :mod:`uavpatrol.sim.dynamics`; the action
+space is the dynamics' limits (the paper's ranges: 10 m/s, 3 m/s, pi/2 rad/s by default)
+and commands beyond them are clipped. The observation is the downward camera's frame
+(400x225 uint8, RGB by default; ``EnvConfig(observation_order="bgr")`` gives the BGR
+frames that the flight's policies take), the same camera model and photometric effects
+as observation footage. ``info`` holds the pose, a noisy GPS fix, the battery, the time
+and the ground truth of the road below. ``uavpatrol/Patrol-v0`` (:mod:`uavpatrol.sim.gym`)
+is this env for ``gymnasium.make``.
 """
 
 from __future__ import annotations
@@ -15,7 +20,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import gymnasium
 import numpy as np
+from gymnasium import spaces
 
 from uavpatrol.geometry.camera import CameraIntrinsics, CameraPose
 from uavpatrol.geometry.conventions import wrap_angle_rad
@@ -30,6 +37,10 @@ from uavpatrol.sim.tracking_drone import OrnsteinUhlenbeck
 
 DEFAULT_START_ARC_M = 5.0
 """How far into its first road a random start lies [m]."""
+
+OBSERVATION_ORDERS = ("rgb", "bgr")
+"""Channel orders an observation can have: RGB for Gymnasium users, BGR for the flight's
+policies (OpenCV's order, the order of every frame a drone link delivers)."""
 
 
 @dataclass(frozen=True)
@@ -92,8 +103,12 @@ class EnvConfig:
     """Farther than this from every centre line ends the episode (``terminated``)."""
     lookahead_limit_m: float = 3000.0
     """How far along the road the next intersection is looked for."""
+    observation_order: str = "rgb"
+    """Channel order of observations, one of :data:`OBSERVATION_ORDERS` (``render()`` is RGB either way)."""
 
     def __post_init__(self):
+        if self.observation_order not in OBSERVATION_ORDERS:
+            raise ValueError(f"observation_order must be one of {OBSERVATION_ORDERS}, got {self.observation_order!r}")
         CameraIntrinsics.from_hfov(self.width_px, self.height_px, self.hfov_deg)
         CameraPose(0.0, 0.0, self.altitude_m, 0.0, self.pitch_from_nadir_rad)
         if not 0.0 < self.dt_s <= 1.0:
@@ -142,15 +157,32 @@ def road_truth(roads: RoadNetwork, x_m: float, y_m: float, yaw_rad: float, limit
     }
 
 
-class PatrolEnv:
-    """A drone over ``world`` (a :class:`uavpatrol.sim.world.World`)."""
+class PatrolEnv(gymnasium.Env):
+    """A drone over ``world`` (a :class:`uavpatrol.sim.world.World`).
 
-    def __init__(self, world, config: EnvConfig | None = None):
-        self.world, self.config = world, config or EnvConfig()
+    ``observation_space``: ``Box(0, 255, (height_px, width_px, 3), uint8)`` in the order of
+    ``config.observation_order``. ``action_space``: ``Box`` of ``(forward_mps, right_mps,
+    yaw_rate_rps)`` within +-``config.dynamics``' limits. ``render_mode`` None or
+    ``"rgb_array"`` (``render()`` returns the latest frame, RGB). ValueError for an unknown
+    render mode.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_RATE_HZ}
+
+    def __init__(self, world, config: EnvConfig | None = None, render_mode: str | None = None):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.world, self.config, self.render_mode = world, config or EnvConfig(), render_mode
+        self.metadata = {**PatrolEnv.metadata, "render_fps": 1.0 / self.config.dt_s}
         self.intrinsics = CameraIntrinsics.from_hfov(self.config.width_px, self.config.height_px,
                                                      self.config.hfov_deg)
+        self.observation_space = spaces.Box(0, 255, (self.config.height_px, self.config.width_px, 3), np.uint8)
+        limits = self.config.dynamics
+        high = np.array([limits.max_forward_mps, limits.max_right_mps, limits.max_yaw_rate_rps], dtype=np.float32)
+        self.action_space = spaces.Box(-high, high, dtype=np.float32)
         self._seeds = np.random.SeedSequence()
         self.state: DroneState | None = None
+        self._frame_bgr: np.ndarray | None = None
 
     def _start(self, rng: np.random.Generator, start: StartPose) -> tuple[Leg, float]:
         roads = self.world.roads
@@ -171,8 +203,23 @@ class PatrolEnv:
         # A few metres in, so that the road below is not ambiguous as it is on a junction node.
         return leg, max(start.arc_m, min(DEFAULT_START_ARC_M, roads.road(leg.road_id).length_m / 2))
 
-    def reset(self, seed: int | None = None, start: StartPose | None = None):
-        """Start an episode; ``seed`` makes it (and the following ones) reproducible."""
+    def reset(self, *, seed: int | None = None, options: dict | None = None, start: StartPose | None = None):
+        """Start an episode; ``seed`` makes it (and the following ones) reproducible.
+
+        ``options`` may hold ``"start"``: a :class:`StartPose` or a dict of its fields
+        (``start=`` gives one directly); no start: a random road. ValueError for an
+        unknown option, a start given both ways, or a start road or node not in the world.
+        """
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"start"}
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; the one option is 'start' (a StartPose)")
+        if "start" in options:
+            if start is not None:
+                raise ValueError("give the start pose either as start= or as options['start'], not both")
+            start = options["start"]
+            start = StartPose(**start) if isinstance(start, dict) else start
         if seed is not None:
             self._seeds = np.random.SeedSequence(seed)
         start_rng, gps_rng, camera_rng = (np.random.default_rng(s) for s in self._seeds.spawn(3))
@@ -202,7 +249,21 @@ class PatrolEnv:
         return CameraPose(s.x_m, s.y_m, s.altitude_m, s.yaw_rad, self.config.pitch_from_nadir_rad)
 
     def _observe(self) -> np.ndarray:
-        return render_frame(self.world, self.intrinsics, self.pose, None, self._effects, self.config.dt_s)
+        self._frame_bgr = render_frame(self.world, self.intrinsics, self.pose, None, self._effects, self.config.dt_s)
+        if self.config.observation_order == "bgr":
+            return self._frame_bgr
+        return np.ascontiguousarray(self._frame_bgr[:, :, ::-1])
+
+    def render(self) -> np.ndarray | None:
+        """The latest frame ``(height_px, width_px, 3)`` uint8 RGB (a copy); None before
+        :meth:`reset` or when ``render_mode`` is None."""
+        if self.render_mode is None or self._frame_bgr is None:
+            return None
+        return np.ascontiguousarray(self._frame_bgr[:, :, ::-1])
+
+    def close(self) -> None:
+        """Drop the latest frame; the world stays (it belongs to the caller)."""
+        self._frame_bgr = None
 
     def _gps(self) -> dict | None:
         gps = self.config.gps

@@ -252,6 +252,8 @@ class SimServer:
     the endpoints of ``config``; ``seed`` and ``start_pose`` go to ``env.reset``."""
 
     def __init__(self, env, config: ServeConfig, seed: int = 0, start_pose=None):
+        if env.config.observation_order != "bgr":
+            raise ValueError('the simulator serves BGR frames: build its env with EnvConfig(observation_order="bgr")')
         self.env, self.config, self.seed, self.start_pose = env, config, seed, start_pose
         home = GeoOrigin(*env.world.origin_lat_lon)
         self.vehicle = SimVehicle(home, env.config.altitude_m, config.start_flying, config.prearm_wait_s)

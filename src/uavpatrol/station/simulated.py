@@ -135,7 +135,7 @@ class SimulatedPatrols:
             map_view = self.map_of(world)
         except UserError as exc:
             raise ValueError(str(exc)) from exc
-        env = PatrolEnv(world_obj, EnvConfig(altitude_m=altitude_m))
+        env = PatrolEnv(world_obj, EnvConfig(altitude_m=altitude_m, observation_order="bgr"))
         policy = self.policy(model, world_obj)
         server = SimServer(env, ServeConfig(host="127.0.0.1", sim_port=0, mavlink=None), seed=self.seed)
         server.open()
