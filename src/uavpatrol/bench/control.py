@@ -1,10 +1,11 @@
 """``uavpatrol bench control``: one control step, camera frame in, command out, network included.
 
-Each timed step is what the patrol runner does every 100 ms: the policy's prediction for a
+Each timed step is what a flight's tick does every 100 ms: the policy's prediction for a
 400x225 simulator frame (flight view cut, preprocessing, ONNX Runtime, decoding, the
 frame's mirror image run in the same batch and averaged in, the road-edge refinement and
-road-ahead check: :func:`uavpatrol.policy.network.flight_prediction`), then the controller's
-decision (candidates, instructions, safety). The model is the one given, else
+road-ahead check: :func:`uavpatrol.policy.network.flight_prediction`), its prediction
+message, then the :class:`~uavpatrol.runtime.pilot.Pilot`'s decision (watchdog, the
+controller's candidates, instructions and safety, the limits). The model is the one given, else
 the shipped model if present, else UAVPatrolNet at the paper's size with random weights
 (latency does not depend on the weights). Frames come from the simulator env over world 0
 with an X-intersection instruction active, so the instruction path is timed too.
@@ -12,6 +13,7 @@ with an X-intersection instruction active, so the instruction path is timed too.
 
 from __future__ import annotations
 
+import json
 import math
 import tempfile
 import time
@@ -39,14 +41,14 @@ def run(args):
     from uavpatrol.bench import BenchResult
     from uavpatrol.models.shipped import DEFAULT_MODEL
     from uavpatrol.control.config import ControllerConfig
-    from uavpatrol.messages import Telemetry
-    from uavpatrol.control.controller import PatrolController
-    from uavpatrol.control.instructions import Button
+    from uavpatrol.messages import Operator, Telemetry
     from uavpatrol.models import registry
     from uavpatrol.models.onnx_export import export_onnx
     from uavpatrol.models.predictor import Predictor
     from uavpatrol.policy.network import flight_prediction
     from uavpatrol.policy.road_edges import DEFAULT_EDGE_REFINEMENT, refine_prediction
+    from uavpatrol.runtime.pilot import Pilot, prediction_message
+    from uavpatrol.runtime.watchdog import WatchdogConfig
     from uavpatrol.sim.env import EnvConfig, PatrolEnv
     from uavpatrol.sim.world import load_world
 
@@ -65,9 +67,8 @@ def run(args):
             source = export_onnx(registry.build("uavpatrolnet"), Path(tmp) / "uavpatrolnet.onnx")
             label = "UAVPatrolNet paper size, random weights (ONNX)"
         predictor = Predictor.load(source, intra_op_threads=args.control_threads)
-        controller = PatrolController(ControllerConfig())
-        controller.handle("start")
-        controller.handle(Button.LEFT)
+        pilot = Pilot(ControllerConfig(), WatchdogConfig())
+        left = [Operator(action="instruction", instruction=json.dumps({"turn_deg": 90.0}))]  # the 'left' button
         steps, total, control = args.control_steps, [], []
         for i in range(steps + 20):
             now = 0.1 * i
@@ -76,7 +77,8 @@ def run(args):
             tic = time.perf_counter()
             prediction = flight_prediction(predictor, frame, DEFAULT_EDGE_REFINEMENT)
             mid = time.perf_counter()
-            controller.step(telemetry, prediction, now)
+            message = prediction_message(prediction, i, now, (mid - tic) * 1e3)
+            pilot.tick(now, telemetry, now, i, message, left if i == 1 else ())
             toc = time.perf_counter()
             if i >= 20:  # warm-up
                 total.append((toc - tic) * 1e3)
@@ -96,7 +98,8 @@ def run(args):
         (f"control step (frame in, command out), {label}", f"p50 {p50:.2f} ms, p99 {p99:.2f} ms",
          f"p99 <= {TARGET_P99_MS:.0f} ms ({verdict}); 100 ms period at 10 Hz"),
         ("road-edge refinement and road-ahead check alone", f"p50 {e50:.3f} ms, p99 {e99:.3f} ms", "part of it"),
-        ("controller alone (candidates, instructions, safety)", f"p50 {c50:.3f} ms, p99 {c99:.3f} ms", "part of it"),
+        ("pilot alone (prediction message, watchdog, controller, limits)", f"p50 {c50:.3f} ms, p99 {c99:.3f} ms",
+         "part of it"),
     ]
     notes = [f"{steps} steps after 20 warm-up, {args.control_threads} ONNX Runtime thread(s), 400x225 frames "
              f"from the simulator (world 0), a 'left' instruction active",

@@ -36,7 +36,7 @@ import numpy as np
 from uavpatrol.link.base import CameraFrame, DroneLink
 from uavpatrol.runtime.bus import MessageBus
 from uavpatrol.messages import CONTROL_RATE_HZ, Fault, FaultReport, FrameInfo, Operator, PredictionInfo, Status
-from uavpatrol.runtime.pilot import Pilot, TickResult
+from uavpatrol.runtime.pilot import Pilot, TickResult, prediction_message
 from uavpatrol.policy.base import Policy
 
 MAX_FAULTS_PER_TICK = 20
@@ -241,12 +241,7 @@ class RuntimeLoop:
         start = time.perf_counter()
         try:
             prediction = self.policy.predict(frame.image_bgr, self.link.telemetry())
-            info = PredictionInfo(
-                time_s=now, frame_index=frame.index, weights=tuple(float(w) for w in prediction.mixture.weights),
-                means=tuple(float(np.clip(m, -1.0, 1.0)) for m in prediction.mixture.means),
-                sigma=float(prediction.mixture.sigma),
-                translation=float(np.clip(0.0 if prediction.translation is None else prediction.translation, -1, 1)),
-                latency_ms=(time.perf_counter() - start) * 1e3)
+            info = prediction_message(prediction, frame.index, now, (time.perf_counter() - start) * 1e3)
         except Exception as exc:  # noqa: BLE001 - any model failure must become a hold, never a crash
             self._publish_faults(now, [FaultReport("policy_error", "fault",
                                                    f"frame {frame.index}: {type(exc).__name__}: {exc}")])

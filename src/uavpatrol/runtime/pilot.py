@@ -24,6 +24,8 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, replace
 
+import numpy as np
+
 from uavpatrol.control import safety
 from uavpatrol.control.command import HOLD
 from uavpatrol.control.config import ControllerConfig
@@ -47,6 +49,18 @@ class TickResult:
     """The controller's decision (None while the operator stop or the watchdog overrides it)."""
     instructions: tuple[InstructionProgress, ...] = ()
     """What became of instructions this tick (queued by operator messages, or advanced)."""
+
+
+def prediction_message(prediction: Prediction, frame_index: int, time_s: float, latency_ms: float) -> PredictionInfo:
+    """The ``prediction`` message of a policy's answer for frame ``frame_index``: the policy's
+    own weights, means and translation clipped into [-1, 1] (a model without a translation
+    output sends 0). MessageError for a non-finite number (the loop then holds)."""
+    return PredictionInfo(
+        time_s=time_s, frame_index=frame_index, weights=tuple(float(w) for w in prediction.mixture.weights),
+        means=tuple(float(np.clip(m, -1.0, 1.0)) for m in prediction.mixture.means),
+        sigma=float(prediction.mixture.sigma),
+        translation=float(np.clip(0.0 if prediction.translation is None else prediction.translation, -1, 1)),
+        latency_ms=latency_ms)
 
 
 def prediction_from_info(info: PredictionInfo) -> Prediction:
