@@ -34,9 +34,13 @@ def test_an_unknown_name_is_an_attribute_error():
         uavpatrol.Predicter  # noqa: B018
 
 
-def test_import_uavpatrol_is_light_and_registers_the_env():
-    probe = ("import json, sys, uavpatrol, gymnasium; "
-             "print(json.dumps({'heavy': sorted(m for m in ('torch', 'cv2', 'onnxruntime', 'uavpatrol.sim.env') "
-             "if m in sys.modules), 'registered': 'uavpatrol/Patrol-v0' in gymnasium.registry}))")
+@pytest.mark.parametrize("imports", ["import uavpatrol; import gymnasium", "import gymnasium; import uavpatrol"])
+def test_import_uavpatrol_is_light_and_registers_the_env_in_either_order(imports):
+    """Gymnasium (and numpy with it) loads only when the user imports it; the id is there either way."""
+    light = ("import sys, uavpatrol; "
+             "print(sorted(m for m in ('numpy', 'torch', 'cv2', 'gymnasium', 'uavpatrol.sim.env') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", light], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+    probe = f"{imports}; import json, sys; print(json.dumps(['uavpatrol/Patrol-v0' in gymnasium.registry, 'torch' in sys.modules]))"
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
-    assert json.loads(out) == {"heavy": [], "registered": True}
+    assert json.loads(out) == [True, False]

@@ -16,12 +16,13 @@ of each):
   ``uavpatrol fly`` runs it, and the per-tick decision-maker inside it.
 
 Importing the package registers ``uavpatrol/Patrol-v0`` with Gymnasium
-(:mod:`uavpatrol.sim.gym`): ``gymnasium.make("uavpatrol/Patrol-v0", world=0)``.
+(:mod:`uavpatrol.sim.gym`; at once if gymnasium is loaded, else as it is imported, so that
+``import uavpatrol`` does not load numpy): ``gymnasium.make("uavpatrol/Patrol-v0", world=0)``.
 """
 
 from importlib import import_module
 
-from uavpatrol.sim.gym import register as _register_gym_envs
+from uavpatrol.sim.gym import register_when_imported as _register_with_gymnasium
 
 __version__ = "0.1.0"
 
@@ -39,7 +40,7 @@ _EXPORTS = {
 }
 __all__ = ["__version__", *_EXPORTS]
 
-_register_gym_envs()
+_register_with_gymnasium()
 
 
 def __getattr__(name: str):
