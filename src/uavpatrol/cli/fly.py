@@ -48,6 +48,9 @@ def register(subparsers) -> None:
                         "or a GeoJSON Polygon in lon/lat (placed with --geo-origin or --world)")
     p.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
     p.add_argument("--log", help="flight log (JSON lines; default runs/flights/fly-TIME.jsonl)")
+    p.add_argument("--record", metavar="DIR",
+                   help="record the camera at full resolution with time stamps and telemetry in DIR (frames/, "
+                        "frames.csv; flight.tlog over MAVLink), for `uavpatrol label DIR/frames`")
     p.add_argument("--failsafe", choices=("return", "land"), default="return",
                    help="what a drone silent for --failsafe-after seconds is told to do (default return)")
     p.add_argument("--failsafe-after", type=float, default=10.0, help="seconds of silence before it (default 10)")
@@ -139,7 +142,7 @@ def run(args) -> int:
     map_instructions, timed = load_instructions(args.instructions) if args.instructions else ((), ())
     plan = FlightPlan(altitude_m=args.altitude, instructions=tuple(map_instructions), timed=tuple(timed),
                       controller=controller, watchdog=watchdog, loop=loop, log_path=log,
-                      takeoff_timeout_s=args.takeoff_timeout, video=args.video)
+                      takeoff_timeout_s=args.takeoff_timeout, video=args.video, record_dir=args.record)
     link = open_link(args.link, args.video, args.dji_telemetry_port, origin)
     bus = MessageBus()
     station = None
@@ -159,6 +162,10 @@ def run(args) -> int:
     finally:
         if station is not None:
             station.stop()
+    if stats.get("recording"):
+        rec = stats["recording"]
+        print(f"recorded {rec['frames']} frames ({rec['skipped']} skipped while writing) in {args.record}; label "
+              f"them with `uavpatrol label {args.record}/frames --out DATASET`")
     if stats.get("interrupted"):
         print(f"interrupted: the drone was told to hold; log {stats['log']}")
     else:

@@ -82,6 +82,11 @@ class DroneLink(abc.ABC):
     def disconnect(self) -> None:
         """Hold, close the connection and stop the threads. Safe to call twice."""
 
+    def record_wire(self, path) -> bool:
+        """Log everything the drone sends to ``path`` from :meth:`connect` on, in the wire's
+        own log format; False for a link whose wire has none (only MAVLink's ``.tlog``)."""
+        return False
+
     def arm_and_takeoff(self, altitude_m: float, timeout_s: float = 30.0) -> None:
         """Arm, take off to ``altitude_m`` [m] and enter the mode that accepts velocity
         setpoints. Links whose drone is already flying do nothing."""

@@ -33,6 +33,7 @@ import collections
 import errno
 import os
 import socket
+import struct
 import threading
 import time
 
@@ -151,6 +152,14 @@ class MavlinkLink(DroneLink):
         self._texts: collections.deque[tuple[float, int, str]] = collections.deque(maxlen=STATUSTEXT_KEPT)
         self._foreign_reported: set = set()
         self._handover: threading.Thread | None = None
+        self._tlog_path: str | None = None
+        self._tlog = None
+
+    def record_wire(self, path) -> bool:
+        """Log every message the autopilot sends to ``path`` as a ``.tlog`` (8-byte
+        big-endian microseconds since 1970, then the MAVLink packet), from :meth:`connect` on."""
+        self._tlog_path = str(path)
+        return True
 
     # --- lifecycle -------------------------------------------------------------------------------
     def connect(self, timeout_s: float = 10.0) -> None:
@@ -163,6 +172,12 @@ class MavlinkLink(DroneLink):
                                                         source_component=GCS_COMPONENT_ID, robust_parsing=True)
         except OSError as exc:
             raise LinkError(f"cannot open MAVLink {self.url}: {exc}") from exc
+        if self._tlog_path is not None:
+            try:
+                self._tlog = open(self._tlog_path, "wb")  # closed by disconnect
+            except OSError as exc:
+                self._conn.close()
+                raise LinkError(f"cannot write the MAVLink log {self._tlog_path}: {exc}") from exc
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             msg = self._conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2)
@@ -205,6 +220,8 @@ class MavlinkLink(DroneLink):
         if self._video is not None:
             self._video.stop()
         self._conn.close()
+        if self._tlog is not None:
+            self._tlog.close()
 
     # --- sending ---------------------------------------------------------------------------------------
     def _send(self, fn_name: str, *args) -> None:
@@ -390,6 +407,8 @@ class MavlinkLink(DroneLink):
             if kind == "BAD_DATA":
                 self._report("malformed_input", f"{self.name}: undecodable MAVLink bytes")
                 continue
+            if self._tlog is not None:
+                self._tlog.write(struct.pack(">Q", int(time.time() * 1e6)) + msg.get_msgbuf())
             if msg.get_srcSystem() != self._target[0]:
                 continue
             try:

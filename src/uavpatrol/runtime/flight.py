@@ -158,6 +158,9 @@ class FlightPlan:
     """Longest take-off [s]; None: :func:`takeoff_timeout_s` of the altitude."""
     video: str | None = None
     """The camera stream (``--video``), named when it delivers no frame before take-off."""
+    record_dir: str | None = None
+    """Where to record the camera at full resolution with telemetry (and a MAVLink ``.tlog``),
+    for later labelling (:mod:`uavpatrol.runtime.recorder`); None: no recording."""
 
 
 def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None) -> dict:
@@ -168,16 +171,26 @@ def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None
     Before anything arms (:mod:`uavpatrol.runtime.preflight`): the policy answers a test
     frame with finite numbers, the link connects and reports a position (the home point),
     the flight log opens and the camera delivers a frame; a failure is a UserError and the
-    drone stays on the ground."""
+    drone stays on the ground. With ``plan.record_dir`` the camera and telemetry are
+    recorded from then on (:mod:`uavpatrol.runtime.recorder`; its summary is the
+    statistics' ``recording``)."""
     from uavpatrol.runtime import preflight
+    from uavpatrol.runtime.recorder import FlightRecorder
 
     bus = bus or MessageBus()
     preflight.check_policy(policy)
+    if plan.record_dir:
+        try:
+            Path(plan.record_dir).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UserError(f"cannot record the flight in {plan.record_dir} ({exc.strerror}); give --record a "
+                            "writable folder") from exc
+        link.record_wire(Path(plan.record_dir) / "flight.tlog")
     try:
         link.connect(plan.connect_timeout_s)
     except LinkError as exc:
         raise UserError(str(exc)) from exc
-    writer = None
+    writer = recorder = None
     try:
         first = preflight.wait_telemetry(link, plan.connect_timeout_s)
         home_m = (first.x_m, first.y_m)
@@ -194,6 +207,8 @@ def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None
                                 "give --log a writable file") from exc
             bus.add_callback(writer.write)
         preflight.wait_frame(link, plan.connect_timeout_s, plan.video)
+        if plan.record_dir:
+            recorder = FlightRecorder(link, plan.record_dir).start()
         try:
             timeout = plan.takeoff_timeout_s if plan.takeoff_timeout_s is not None else takeoff_timeout_s(
                 plan.altitude_m)
@@ -212,8 +227,12 @@ def fly(link: DroneLink, policy, plan: FlightPlan, bus: MessageBus | None = None
             stats = {"ticks": -1, "interrupted": True}
         stats["log"] = plan.log_path
         stats["state"] = pilot.state
+        if recorder is not None:
+            stats["recording"], recorder = recorder.stop(), None
         return stats
     finally:
+        if recorder is not None:
+            recorder.stop()
         link.disconnect()
         if writer is not None:
             writer.close()
