@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import cv2
 import gymnasium
 import numpy as np
 from gymnasium import spaces
@@ -252,14 +253,14 @@ class PatrolEnv(gymnasium.Env):
         self._frame_bgr = render_frame(self.world, self.intrinsics, self.pose, None, self._effects, self.config.dt_s)
         if self.config.observation_order == "bgr":
             return self._frame_bgr
-        return np.ascontiguousarray(self._frame_bgr[:, :, ::-1])
+        return cv2.cvtColor(self._frame_bgr, cv2.COLOR_BGR2RGB)
 
     def render(self) -> np.ndarray | None:
         """The latest frame ``(height_px, width_px, 3)`` uint8 RGB (a copy); None before
         :meth:`reset` or when ``render_mode`` is None."""
         if self.render_mode is None or self._frame_bgr is None:
             return None
-        return np.ascontiguousarray(self._frame_bgr[:, :, ::-1])
+        return cv2.cvtColor(self._frame_bgr, cv2.COLOR_BGR2RGB)
 
     def close(self) -> None:
         """Drop the latest frame; the world stays (it belongs to the caller)."""
