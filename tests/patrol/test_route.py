@@ -114,3 +114,11 @@ def test_no_route_says_what_the_network_holds():
         "(4 roads, 400 m, 1 junctions): routes with 1 instructions reach at most 185 m, routes of 1000 m hold "
         "at most 0 (dead ends, turns over 110 deg and crossings without a clear way on end the others); "
         "try --route-length 150 or --turns 0")
+
+
+@pytest.mark.parametrize("attempts", [400, 0])
+def test_a_junction_with_an_instruction_is_crossed_once(network, attempts):
+    for seed in range(6):
+        route = generate_route(network, seed, attempts=attempts)
+        asked = [j.node for j in route.junctions if j.instruction is not None]
+        assert all(sum(j.node == node for j in route.junctions) == 1 for node in asked)

@@ -3,7 +3,8 @@
 A route is a start pose on a road and the roads flown after it (``legs``), cut at
 ``length_m``. At every junction crossed the route goes the clearly straightest way unless
 it carries an instruction there (a map instruction: the junction's position and the
-heading of the branch to take). :func:`generate_route` first draws random routes; where
+heading of the branch to take); a junction with an instruction is crossed only once (a
+map instruction is a place: crossed twice, it would ask for the turn both times). :func:`generate_route` first draws random routes; where
 none of them holds (a real town's streets, where most crossings are not straight), it
 searches every start road and every choice at every junction, and where no route exists
 it says what the network holds instead. Pure: no file access (the CLI reads and writes
@@ -179,7 +180,7 @@ def _try_route(roads, rng, long_roads, length_m, turns, radius_m, p_turn) -> Rou
     arc = road.length_m - start_arc
     node = road.end_node if from_start else road.start_node
     arrive_yaw = _heading_along(pts[::-1], 5.0) + math.pi
-    junctions, instructions, junction_points = [], [], []
+    junctions, instructions, junction_points, instruction_nodes = [], [], [], set()
     while arc < length_m:
         branches = [b for b in roads.branches(node) if b.road_id not in used]
         if roads.degree(node) == 1 or not branches:
@@ -188,10 +189,14 @@ def _try_route(roads, rng, long_roads, length_m, turns, radius_m, p_turn) -> Rou
         order = np.argsort(np.abs(dev))
         is_junction = roads.degree(node) >= 3
         take, instruction = branches[int(order[0])], None
+        if is_junction and node in instruction_nodes:
+            return None  # crossing an instruction's junction twice would make the instruction ambiguous
         if is_junction:
             clear = abs(dev[order[0]]) <= STRAIGHT_MAX_RAD and (
                 len(order) == 1 or abs(dev[order[1]]) >= abs(dev[order[0]]) + STRAIGHT_MARGIN_RAD)
             if len(instructions) < turns and (not clear or rng.random() < p_turn):
+                if any(j.node == node for j in junctions):
+                    return None
                 seen = np.clip(dev, -math.pi / 2, math.pi / 2)  # the camera sees at most 90 deg aside
                 options = [i for i in range(len(branches)) if abs(dev[i]) <= MAX_TURN_RAD
                            and (not clear or i != order[0])
@@ -213,6 +218,7 @@ def _try_route(roads, rng, long_roads, length_m, turns, radius_m, p_turn) -> Rou
             yaw = _heading_along(take_pts, 15.0)
             instructions.append(Instruction(yaw_rad=yaw, point_m=tuple(here), radius_m=round(radius, 1),
                                             label=f"{_turn_word(yaw - arrive_yaw)} at junction {node}"))
+            instruction_nodes.add(node)
         if is_junction:
             junctions.append(Junction(int(node), round(arc, 2), instruction))
             junction_points.append(roads.nodes[node])
@@ -284,10 +290,13 @@ class _RouteSearch:
         dev = [float(wrap_angle_rad(b.heading_rad - arrive_yaw)) for b in branches]
         order = np.argsort(np.abs(dev))
         choices: list[tuple[int, bool]] = []  # (branch index, with an instruction)
+        crossed = {j.node for j in junctions}
+        if roads.degree(node) >= 3 and any(j.node == node and j.instruction is not None for j in junctions):
+            return None  # an instruction's junction is crossed once
         if roads.degree(node) >= 3:
             clear = abs(dev[order[0]]) <= STRAIGHT_MAX_RAD and (
                 len(order) == 1 or abs(dev[order[1]]) >= abs(dev[order[0]]) + STRAIGHT_MARGIN_RAD)
-            if len(instructions) < self.turns:
+            if len(instructions) < self.turns and node not in crossed:
                 seen = np.clip(dev, -math.pi / 2, math.pi / 2)
                 choices += [(i, True) for i in range(len(branches)) if abs(dev[i]) <= MAX_TURN_RAD
                             and (not clear or i != order[0])
