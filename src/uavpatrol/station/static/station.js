@@ -8,6 +8,8 @@ const CLOSE_UNAUTHORISED = 4401, CLOSE_FORBIDDEN = 4403;
 const BACKOFF_MIN_MS = 250, BACKOFF_MAX_MS = 8000;
 const CHART_SECONDS = 60;
 const HIT_RADIUS_PX = 14;
+const TELEMETRY_STALE_MS = 2000;   // no telemetry this long: the drone's values grey out, link "none"
+const VIDEO_STALE_MS = 1000;       // no camera frame this long: "no video"
 const CONTROL_TYPES = new Set(["instruction_place", "instruction_move", "instruction_delete", "button", "phrase",
   "patrol_start", "patrol_stop"]);
 const $ = (id) => document.getElementById(id);
@@ -23,6 +25,7 @@ const station = {
   history: [],   // [time_s, direction, translation]
   scores: [],    // [direction score, translation score], one per 10 Hz step (simulated patrols)
   metrics: { connects: 0, frames: 0, inputLatencies: [], frameTimes: [], rtts: [] },
+  heard: { telemetryMs: null, frameMs: null },   // page clock when the last of each arrived
   ws: null,
 };
 window.station = station;   // for the console and the end-to-end tests
@@ -461,6 +464,7 @@ const handlers = {
     showMeanScores(m.mean_scores);
     station.state.warnings = [];
     $("warnings").textContent = "";
+    $("pinned").textContent = "";
     for (const w of m.warnings || []) handlers.warning(w);
     station.state.instructions = m.instructions || [];
     renderInstructionList();
@@ -475,6 +479,7 @@ const handlers = {
   },
   telemetry(m, fromSnapshot) {
     station.state.telemetry = m;
+    if (!fromSnapshot) station.heard.telemetryMs = performance.now();
     if (!fromSnapshot) appendTrack(m.x_m, m.y_m);
     if (!view.onDrone && $("follow").checked) {
       // a flight begins: close enough to see the roads, the zones and the track
@@ -513,12 +518,23 @@ const handlers = {
     $("st-instruction").textContent = m.instruction || "none";
   },
   warning(m) {
+    // A repeat of the newest line's fault (same kind and severity) folds into it with a
+    // count; failsafes are pinned above the list and never scrolled away.
     station.state.warnings.push(m);
+    const text = `${m.time_s.toFixed(1)} s ${m.fault}${m.detail ? ": " + m.detail : ""}`;
+    const pinned = m.fault.startsWith("failsafe_") && m.severity !== "info";
+    const list = pinned ? $("pinned") : $("warnings"), newest = list.firstElementChild;
+    if (!pinned && newest && newest.dataset.fault === m.fault && newest.dataset.severity === m.severity) {
+      newest.dataset.count = String(Number(newest.dataset.count) + 1);
+      newest.textContent = `${text} (\u00d7${newest.dataset.count})`;
+      return;
+    }
     const li = document.createElement("li");
     li.className = m.severity;
-    li.textContent = `${m.time_s.toFixed(1)} s ${m.fault}${m.detail ? ": " + m.detail : ""}`;
-    const list = $("warnings"); list.prepend(li);
-    while (list.children.length > 50) list.lastChild.remove();
+    Object.assign(li.dataset, { fault: m.fault, severity: m.severity, count: "1" });
+    li.textContent = text;
+    list.prepend(li);
+    while (!pinned && list.children.length > 50) list.lastChild.remove();
   },
   instructions(m) { station.state.instructions = m.instructions; renderInstructionList(); dirty.overlay = true; },
   session(m) {
@@ -579,6 +595,28 @@ function renderInstructionList() {
 
 function setPill(id, cls, text) { const el = $(id); el.className = "pill " + cls; el.textContent = text; }
 
+// Values age out: a drone that stopped reporting (a finished or dead flight) shows link
+// "none" and grey values, a camera that stopped shows "no video", never a frozen "ok".
+function ageOut() {
+  const now = performance.now(), heard = station.heard;
+  const silent = heard.telemetryMs === null || now - heard.telemetryMs > TELEMETRY_STALE_MS;
+  document.body.classList.toggle("drone-silent", silent);
+  if (silent && station.state.telemetry) {
+    const age = heard.telemetryMs === null ? "" : ` (no telemetry for ${((now - heard.telemetryMs) / 1000).toFixed(0)} s)`;
+    setPill("drone-link", "", `drone: none${age}`);
+  }
+  const canvas = $("camera");
+  if ((heard.frameMs === null || now - heard.frameMs > VIDEO_STALE_MS) && !canvas.classList.contains("stale")) {
+    canvas.classList.add("stale");
+    const ctx = canvas.getContext("2d");
+    ctx.fillStyle = "rgba(20, 24, 28, 0.75)"; ctx.fillRect(0, 0, canvas.width, canvas.height);
+    ctx.fillStyle = "#ccc"; ctx.font = "20px sans-serif"; ctx.textAlign = "center"; ctx.textBaseline = "middle";
+    ctx.fillText("no video", canvas.width / 2, canvas.height / 2);
+    $("camera-fps").textContent = "no video";
+  }
+}
+setInterval(ageOut, 250);
+
 // Camera frames: binary messages = 16-byte header ("UPF1", index u32, sim time f64) + JPEG.
 let decoding = false, pendingFrame = null;
 function onFrame(buffer) {
@@ -588,6 +626,8 @@ function onFrame(buffer) {
     const canvas = $("camera"), ctx = canvas.getContext("2d");
     ctx.drawImage(bitmap, 0, 0, canvas.width, canvas.height);
     bitmap.close();
+    station.heard.frameMs = performance.now();
+    canvas.classList.remove("stale");
     const now = performance.now(), times = station.metrics.frameTimes;
     times.push(now); while (times.length && times[0] < now - 2000) times.shift();
     station.metrics.frames++;
