@@ -56,3 +56,36 @@ def test_fault_flood_folds_failsafe_pinned_and_an_ended_flight_ages_out(browser,
     finally:
         context.close()
     assert errors == []
+
+
+@pytest.mark.parametrize("width,height", [(1280, 720), (390, 844)])
+def test_the_layout_fits_the_screen_and_stop_is_always_reachable(browser, external_station, artifacts,
+                                                                 width, height):
+    station, bus = external_station
+    context = browser.new_context(viewport={"width": width, "height": height}, bypass_csp=True)
+    page = context.new_page()
+    try:
+        page.goto(station.url)
+        page.wait_for_function("window.station.metrics.connects === 1", timeout=10_000)
+        flying = threading.Thread(target=fly, args=(bus, 1.5), daemon=True)
+        flying.start()
+        page.wait_for_function("document.querySelector('#v-battery').textContent === 'battery 87 %'", timeout=10_000)
+        assert page.evaluate("document.documentElement.scrollWidth") <= width  # no sideways scrolling
+        for scroll in ("0", "document.body.scrollHeight"):
+            page.evaluate(f"window.scrollTo(0, {scroll})")
+            box = page.locator("#header-stop").bounding_box()
+            assert box and box["x"] >= 0 and box["y"] >= 0 and box["x"] + box["width"] <= width \
+                and box["y"] + box["height"] <= height, (scroll, box)
+        page.evaluate("window.scrollTo(0, 0)")
+        vitals = page.text_content("#vitals")
+        assert "battery 87 %" in vitals and "alt 60.0 m" in vitals and "speed 5.0 m/s" in vitals
+        if width >= 1280:  # battery and warnings above the fold
+            for selector in ("#v-battery", "#warnings-panel"):
+                assert page.locator(selector).bounding_box()["y"] < height, selector
+        page.screenshot(path=str(artifacts / f"layout_{width}x{height}.png"))
+        page.click("#header-stop")
+        page.wait_for_function("document.querySelector('#reply').textContent === 'stop: holding position'")
+        assert [m.action for m in bus.take_operator()] == ["stop"]
+        flying.join()
+    finally:
+        context.close()

@@ -186,6 +186,7 @@ class FlightState:
             "forward_mps": t.forward_mps, "right_mps": t.right_mps, "up_mps": t.up_mps,
             "ground_speed_mps": math.hypot(t.forward_mps, t.right_mps),
             "battery_percent": t.battery_percent, "mode": t.mode, "armed": t.armed,
+            "lat_deg": t.lat_deg, "lon_deg": t.lon_deg,
             "link": self.link_health, "link_age_s": t.link_age_s,
             "frame_rate_hz": round(self.frame_rate_hz, 2), "control_latency_ms": self.control_latency_ms,
         }

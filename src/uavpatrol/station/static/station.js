@@ -492,6 +492,10 @@ const handlers = {
     $("st-speed").textContent = `${m.ground_speed_mps.toFixed(1)} m/s (fwd ${m.forward_mps.toFixed(1)}, right ${m.right_mps.toFixed(1)})`;
     $("st-altitude").textContent = `${m.altitude_m.toFixed(1)} m`;
     $("st-battery").textContent = `${m.battery_percent.toFixed(0)} %`;
+    setPill("v-battery", m.battery_percent < 20 ? "bad" : m.battery_percent < 35 ? "warn" : "", `battery ${m.battery_percent.toFixed(0)} %`);
+    setPill("v-gps", m.lat_deg == null ? "warn" : "", m.lat_deg == null ? "GPS: no fix" : `GPS ${m.lat_deg.toFixed(5)}, ${m.lon_deg.toFixed(5)}`);
+    setPill("v-altitude", "", `alt ${m.altitude_m.toFixed(1)} m`);
+    setPill("v-speed", "", `speed ${m.ground_speed_mps.toFixed(1)} m/s`);
     $("st-fps").textContent = `${m.frame_rate_hz.toFixed(1)} Hz at the drone link`;
     $("st-latency").textContent = m.control_latency_ms == null ? "-" : `${m.control_latency_ms.toFixed(0)} ms frame to command`;
     setPill("drone-link", { ok: "ok", late: "warn", lost: "bad", none: "" }[m.link], `drone: ${m.link}` +
