@@ -4,11 +4,11 @@ A route is a start pose on a road and the roads flown after it (``legs``), cut a
 ``length_m``. At every junction crossed the route goes the clearly straightest way unless
 it carries an instruction there (a map instruction: the junction's position and the
 heading of the branch to take); a junction with an instruction is crossed only once (a
-map instruction is a place: crossed twice, it would ask for the turn both times). :func:`generate_route` first draws random routes; where
-none of them holds (a real town's streets, where most crossings are not straight), it
-searches every start road and every choice at every junction, and where no route exists
-it says what the network holds instead. Pure: no file access (the CLI reads and writes
-the JSON).
+map instruction is a place: crossed twice, it would ask for the turn both times).
+:func:`generate_route` first draws random routes; where none of them holds (a real town's
+streets, where most crossings are not straight), it searches every start road and every
+choice at every junction, and where no route exists it says what the network holds
+instead. Pure: no file access (the CLI reads and writes the JSON).
 
 Route JSON (``route.json``, format ``uavpatrol-route/1``)::
 

@@ -14,7 +14,8 @@ from pathlib import Path
 
 from uavpatrol.errors import UserError
 from uavpatrol.sim import crs
-from uavpatrol.sim.road_import import DEFAULT_HIGHWAYS, NoRoadsError, network_from_ways, tags_from_record, ways_from_lines
+from uavpatrol.sim.road_import import (DEFAULT_HIGHWAYS, NoRoadsError, network_from_ways, tags_from_record,
+                                       ways_from_lines)
 from uavpatrol.sim.roads import RoadNetwork
 from uavpatrol.sim.wkb import lines_from_gpkg_blob
 

@@ -16,7 +16,8 @@ import shapefile
 
 from uavpatrol.errors import UserError
 from uavpatrol.sim import crs
-from uavpatrol.sim.road_import import DEFAULT_HIGHWAYS, NoRoadsError, network_from_ways, tags_from_record, ways_from_lines
+from uavpatrol.sim.road_import import (DEFAULT_HIGHWAYS, NoRoadsError, network_from_ways, tags_from_record,
+                                       ways_from_lines)
 from uavpatrol.sim.roads import RoadNetwork
 
 POLYLINE_TYPES = {shapefile.POLYLINE, shapefile.POLYLINEZ, shapefile.POLYLINEM}
