@@ -89,3 +89,19 @@ def test_the_layout_fits_the_screen_and_stop_is_always_reachable(browser, extern
         flying.join()
     finally:
         context.close()
+
+
+def test_the_map_shows_home_a_scale_bar_and_north(page, external_station, artifacts):
+    station, bus = external_station
+    page.goto(station.url)
+    page.wait_for_function("window.station.metrics.connects === 1", timeout=10_000)
+    fly(bus, 1.0)
+    page.wait_for_function("window.station.track.size === 10 && window.station.overlay.home !== null")
+    home = page.evaluate("window.station.overlay.home")
+    first = page.evaluate("toScreen(window.station.track.xy[0], window.station.track.xy[1])")
+    assert home == first  # the take-off point, where the track starts
+    bar = page.evaluate("window.station.overlay.scaleBar")
+    scale = page.evaluate("view.scale")   # px per metre
+    assert bar["px"] == pytest.approx(bar["metres"] * scale)
+    assert 50 <= bar["px"] <= 200 and f"{bar['metres']:g}"[0] in "125"   # a 1-2-5 length near 100 px
+    page.screenshot(path=str(artifacts / "map_home_scale_north.png"))

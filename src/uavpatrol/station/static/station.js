@@ -26,6 +26,7 @@ const station = {
   scores: [],    // [direction score, translation score], one per 10 Hz step (simulated patrols)
   metrics: { connects: 0, frames: 0, inputLatencies: [], frameTimes: [], rtts: [] },
   heard: { telemetryMs: null, frameMs: null },   // page clock when the last of each arrived
+  overlay: { home: null, scaleBar: null },       // what the map overlay drew last (for tests)
   ws: null,
 };
 window.station = station;   // for the console and the end-to-end tests
@@ -241,6 +242,40 @@ function drawOverlay() {
     ctx.fillStyle = "#fff"; ctx.fill(); ctx.strokeStyle = "#0a3d7a"; ctx.lineWidth = 1.5; ctx.stroke();
     ctx.restore();
   }
+  station.overlay.home = drawHome(ctx);
+  station.overlay.scaleBar = drawScaleBar(ctx);
+  drawNorthArrow(ctx);
+}
+
+// Home: where the flight's track starts (the take-off point), an "H" in a square.
+function drawHome(ctx) {
+  if (!station.track.size) return null;
+  const [sx, sy] = toScreen(station.track.xy[0], station.track.xy[1]);
+  ctx.fillStyle = "#1b2a1b"; ctx.strokeStyle = "#7fe07f"; ctx.lineWidth = 2;
+  ctx.fillRect(sx - 8, sy - 8, 16, 16); ctx.strokeRect(sx - 8, sy - 8, 16, 16);
+  ctx.fillStyle = "#7fe07f"; ctx.font = "bold 11px system-ui"; ctx.textAlign = "center"; ctx.textBaseline = "middle";
+  ctx.fillText("H", sx, sy + 0.5);
+  return [sx, sy];
+}
+
+// Scale bar, bottom right: the 1-2-5 length [m] nearest 100 px at the current zoom.
+function drawScaleBar(ctx) {
+  const target = 100 / view.scale, power = Math.pow(10, Math.floor(Math.log10(target)));
+  const metres = [1, 2, 5, 10].map((k) => k * power).reduce((a, b) => Math.abs(b - target) < Math.abs(a - target) ? b : a);
+  const px = metres * view.scale, x1 = view.width - 14, x0 = x1 - px, y = view.height - 14;
+  ctx.strokeStyle = "#eee"; ctx.lineWidth = 2;
+  ctx.beginPath(); ctx.moveTo(x0, y - 5); ctx.lineTo(x0, y); ctx.lineTo(x1, y); ctx.lineTo(x1, y - 5); ctx.stroke();
+  ctx.fillStyle = "#eee"; ctx.font = "11px system-ui"; ctx.textAlign = "center"; ctx.textBaseline = "bottom";
+  ctx.fillText(metres >= 1000 ? `${metres / 1000} km` : `${metres} m`, (x0 + x1) / 2, y - 4);
+  return { metres, px };
+}
+
+// North arrow, top right (world y is north, up on the screen: the map is never rotated).
+function drawNorthArrow(ctx) {
+  const x = view.width - 22, y = 30;
+  ctx.fillStyle = "#eee"; ctx.beginPath(); ctx.moveTo(x, y - 14); ctx.lineTo(x + 7, y + 6); ctx.lineTo(x, y + 2);
+  ctx.lineTo(x - 7, y + 6); ctx.closePath(); ctx.fill();
+  ctx.font = "bold 11px system-ui"; ctx.textAlign = "center"; ctx.textBaseline = "top"; ctx.fillText("N", x, y + 8);
 }
 
 function drawArrow(ctx, sx, sy, yaw, length, colour) {
