@@ -18,7 +18,13 @@ def register(subparsers) -> None:
                     "djiapp:HOST:6665 (the authors' DJI Android app protocol). Ctrl-C stops the drone (hold).")
     p.add_argument("--link", default="sim", help="sim | sim:HOST:PORT | mavlink:URL | djiapp:HOST:PORT")
     p.add_argument("--model", required=True, help="RUN folder, .pt or .onnx model, or 'oracle' (simulator truth)")
-    p.add_argument("--world", help="world seed or road file: needed by --model oracle, and the station's map")
+    p.add_argument("--world", help="world seed or road file (.osm, .geojson, ...): needed by --model oracle, and the "
+                                   "station's map (a real flight's roads from an OSM file)")
+    p.add_argument("--map-image", metavar="FILE",
+                   help="the station's map for a real flight: a north-up orthophoto or map (PNG / JPEG) covering "
+                        "--map-extent, offline")
+    p.add_argument("--map-extent", metavar="WEST,SOUTH,EAST,NORTH",
+                   help="what --map-image covers, in the flight's local metres (east / north of --geo-origin)")
     p.add_argument("--instructions", help="JSON instructions (a list, or a route.json): map instructions, and "
                    "phrases, buttons or instructions with a time_s [s of flight] to give them then")
     p.add_argument("--video", help="camera stream for mavlink/djiapp links (rtsp://, http://...mjpg, udp://, "
@@ -78,6 +84,26 @@ def _geo_origin(text, world):
     return GeoOrigin(*world.origin_lat_lon) if world is not None else None
 
 
+def station_map(args, world):
+    """The station's map: ``--map-image`` over ``--map-extent``, else the world's roads, else
+    None. UserError for a half-given or unreadable image."""
+    from uavpatrol.station.maps import map_from_image, map_from_world
+
+    if args.map_image or args.map_extent:
+        if not (args.map_image and args.map_extent):
+            raise UserError("--map-image and --map-extent WEST,SOUTH,EAST,NORTH go together (the extent in the "
+                            "flight's local metres)")
+        try:
+            extent = tuple(float(v) for v in args.map_extent.split(","))
+        except ValueError:
+            extent = ()
+        if len(extent) != 4:
+            raise UserError(f"--map-extent needs 4 comma-separated numbers WEST,SOUTH,EAST,NORTH, got "
+                            f"{args.map_extent!r}")
+        return map_from_image(args.map_image, extent)
+    return map_from_world(world) if world is not None else None
+
+
 def _station_config(args):
     """The station's config, checked before anything flies (UserError for an unsafe bind)."""
     if not args.station:
@@ -123,6 +149,7 @@ def run(args) -> int:
 
         world = load_world(int(args.world) if args.world.isdigit() else args.world)
     origin = _geo_origin(args.geo_origin, world)
+    map_view = station_map(args, world) if station_config is not None else None
     geofence = load_geofence(args.geofence, origin) if args.geofence else None
     base = load_controller_config(args.controller) if args.controller else ControllerConfig()
     controller = safety_limits(base, args.max_speed, args.max_distance, args.low_battery, geofence)
@@ -148,9 +175,7 @@ def run(args) -> int:
     station = None
     if station_config is not None:
         from uavpatrol.station.launch import build_station, start_station_thread
-        from uavpatrol.station.maps import map_from_world
-
-        hub = build_station(station_config, map_view=map_from_world(world) if world is not None else None, bus=bus)
+        hub = build_station(station_config, map_view=map_view, bus=bus)
         station = start_station_thread(hub, station_config.host, station_config.port)
         print(f"ground station on {station.url}" + ("  (control needs the token)" if station_config.token else ""),
               flush=True)
