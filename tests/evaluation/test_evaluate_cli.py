@@ -62,6 +62,7 @@ def workspace(tmp_path_factory):
     return root, test, runs
 
 
+@pytest.mark.slow
 def test_evaluate_writes_the_report(workspace, capsys):
     root, test, runs = workspace
     out = root / "report"

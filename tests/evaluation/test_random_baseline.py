@@ -15,6 +15,7 @@ def test_same_seed_same_guesses():
     assert all(len(x) == 1 and -1 <= x[0] <= 1 for x in a.candidates)
 
 
+@pytest.mark.slow
 def test_statistics_over_seeds():
     n = 20000
     labels = Labels(np.zeros(n), np.zeros(n), np.where(np.arange(n) % 2 == 0, 0.3, 0.1))

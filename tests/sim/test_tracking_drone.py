@@ -45,6 +45,7 @@ def test_yaw_lags_a_steady_turn_by_rate_times_time_constant():
     assert np.mean(lags) == pytest.approx(rate * 2.0, rel=0.03)
 
 
+@pytest.mark.slow
 def test_imperfect_tracker_keeps_the_navigator_in_view_from_many_angles():
     angles, rows, cols = [], [], []
     roads = cross_network(arm_m=150.0)
@@ -62,6 +63,7 @@ def test_imperfect_tracker_keeps_the_navigator_in_view_from_many_angles():
     assert 20.0 < np.percentile(angles, 95) < 35.0  # ... up to about 30 deg (beyond: U-turns)
 
 
+@pytest.mark.slow
 def test_loose_tracking_lets_the_navigator_wander_across_the_frame():
     spread = {}
     for name, tracker in (("close", TrackerConfig()), ("loose", TrackerConfig(**LOOSE_TRACKING))):

@@ -33,6 +33,7 @@ def _config(recordings, out, **kw):
     return TrainConfig(**base)
 
 
+@pytest.mark.slow
 def test_tiny_training_lowers_the_loss_and_writes_the_run(recordings, tmp_path):
     # Without augmentation and dropout a tiny network fits its few training frames within
     # a few epochs, so the training loss must fall. The validation loss of a few dozen
@@ -106,6 +107,7 @@ def test_a_folder_without_labels_is_left_out_of_training_with_a_warning(tmp_path
     assert stats["left_out"] == [warning.removeprefix("warning: ")]
 
 
+@pytest.mark.slow
 def test_ddp_with_two_gloo_processes(recordings, tmp_path):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",

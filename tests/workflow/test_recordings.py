@@ -32,6 +32,7 @@ def test_spec_names_and_validation():
         RecordingSpec("7", 0, frames=10)
 
 
+@pytest.mark.slow
 def test_a_recording_is_filmed_labeled_measured_and_then_skipped(tmp_path):
     spec = RecordingSpec("21", seed=4, frames=60)
     result = record(spec, tmp_path)
@@ -47,6 +48,7 @@ def test_a_recording_is_filmed_labeled_measured_and_then_skipped(tmp_path):
     assert record(spec, tmp_path)["status"] == "already finished"
 
 
+@pytest.mark.slow
 def test_a_larger_minimum_motion_pairs_each_frame_with_a_later_one(tmp_path):
     """The labeler's pair rule through a real recording: at 60 px (at 1920 px width) rather
     than the paper's 20 every labelled frame pairs with a later frame than before."""
