@@ -1,11 +1,15 @@
 """The review page: rows least sure first, decisions on ranges, and the real page in
 Debian's chromium rejecting a range that training then leaves out."""
 
+import http.client
 import shutil
+import threading
+from http.server import ThreadingHTTPServer
 
 import pytest
 
 from uavpatrol.data.dataset import load_recordings, rejected_frames
+from uavpatrol.labeling.local_page import LocalPageHandler
 from uavpatrol.labeling.pipeline import LabelConfig, label_video
 from uavpatrol.labeling.review import ReviewServer, decide, review_rows
 from uavpatrol.labeling.writer import read_table
@@ -91,3 +95,36 @@ def test_the_page_rejects_a_range_and_training_leaves_it_out(dataset, page):
         server.stop()
     kept = load_recordings([dataset])[0].frames.tolist()
     assert kept == frames[:2] + frames[4:6] + frames[10:]
+
+
+def test_the_local_pages_answer_only_at_their_own_address():
+    """A request naming another host (DNS rebinding) is refused, as at the ground station."""
+    class Page(LocalPageHandler):
+        def do_GET(self):
+            if self.own_host():
+                self._json({"ok": True})
+
+        def do_POST(self):
+            if self.own_host():
+                try:
+                    self._json(self.read_json())
+                except ValueError as exc:
+                    self._json({"error": str(exc)}, 400)
+
+    server = ThreadingHTTPServer(("127.0.0.1", 0), Page)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    port = server.server_address[1]
+    try:
+
+        def ask(method, host, body=None):
+            conn = http.client.HTTPConnection("127.0.0.1", port, timeout=5)
+            conn.request(method, "/", body=body, headers={"Host": host})
+            response = conn.getresponse()
+            return response.status, response.read()
+        assert ask("GET", f"127.0.0.1:{port}")[0] == 200
+        assert ask("GET", f"evil.example:{port}")[0] == 421
+        assert ask("POST", f"localhost:{port}", b'{"a": 1}') == (200, b'{"a": 1}')
+        assert ask("POST", f"localhost:{port}", b"x" * 70_000)[0] == 400
+    finally:
+        server.shutdown()
+        server.server_close()

@@ -15,16 +15,16 @@ command prints it as ``--box X,Y,W,H`` for scripts.
 
 from __future__ import annotations
 
-import json
 import threading
 from http import HTTPStatus
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from http.server import ThreadingHTTPServer
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from uavpatrol.errors import UserError
+from uavpatrol.labeling.local_page import LocalPageHandler
 
 PAGE = Path(__file__).with_name("first_box_page.html")
 WALKER_SIZE_FRAC = 0.012
@@ -97,22 +97,10 @@ class FirstBoxServer:
 
 
 def _handler(server: FirstBoxServer):
-    class Handler(BaseHTTPRequestHandler):
-        def log_message(self, *args):  # the terminal shows the URL, not every request
-            pass
-
-        def _send(self, status, body: bytes, content_type: str):
-            self.send_response(status)
-            self.send_header("Content-Type", content_type)
-            self.send_header("Content-Length", str(len(body)))
-            self.send_header("Cache-Control", "no-store")
-            self.end_headers()
-            self.wfile.write(body)
-
-        def _json(self, value, status=HTTPStatus.OK):
-            self._send(status, json.dumps(value).encode(), "application/json")
-
+    class Handler(LocalPageHandler):
         def do_GET(self):
+            if not self.own_host():
+                return
             if self.path == "/":
                 self._send(HTTPStatus.OK, PAGE.read_bytes(), "text/html; charset=utf-8")
             elif self.path == "/frame.png":
@@ -124,11 +112,13 @@ def _handler(server: FirstBoxServer):
                 self._json({"error": f"no page {self.path}"}, HTTPStatus.NOT_FOUND)
 
         def do_POST(self):
+            if not self.own_host():
+                return
             if self.path != "/api/box":
                 self._json({"error": f"no endpoint {self.path}"}, HTTPStatus.NOT_FOUND)
                 return
             try:
-                body = json.loads(self.rfile.read(int(self.headers.get("Content-Length", 0))))
+                body = self.read_json()
                 box = tuple(float(body[k]) for k in ("x", "y", "w", "h"))
                 server.choose(box)
             except (ValueError, KeyError, TypeError):

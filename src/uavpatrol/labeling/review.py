@@ -16,16 +16,16 @@ The server is Python's threaded HTTP server on the loopback interface:
 
 from __future__ import annotations
 
-import json
 import math
 import threading
 from http import HTTPStatus
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from http.server import ThreadingHTTPServer
 from pathlib import Path
 
 from uavpatrol.data.dataset import REJECTED_FILE, rejected_frames
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_write_text
+from uavpatrol.labeling.local_page import LocalPageHandler
 from uavpatrol.labeling.writer import csv_text, read_table
 
 PAGE = Path(__file__).with_name("review_page.html")
@@ -112,22 +112,10 @@ class ReviewServer:
 
 
 def _handler(server: ReviewServer):
-    class Handler(BaseHTTPRequestHandler):
-        def log_message(self, *args):  # the terminal shows the URL, not every request
-            pass
-
-        def _send(self, status, body: bytes, content_type: str):
-            self.send_response(status)
-            self.send_header("Content-Type", content_type)
-            self.send_header("Content-Length", str(len(body)))
-            self.send_header("Cache-Control", "no-store")
-            self.end_headers()
-            self.wfile.write(body)
-
-        def _json(self, value, status=HTTPStatus.OK):
-            self._send(status, json.dumps(value).encode(), "application/json")
-
+    class Handler(LocalPageHandler):
         def do_GET(self):
+            if not self.own_host():
+                return
             if self.path == "/":
                 self._send(HTTPStatus.OK, PAGE.read_bytes(), "text/html; charset=utf-8")
             elif self.path == "/api/frames":
@@ -143,11 +131,13 @@ def _handler(server: ReviewServer):
                 self._json({"error": f"no page {self.path}"}, HTTPStatus.NOT_FOUND)
 
         def do_POST(self):
+            if not self.own_host():
+                return
             if self.path != "/api/decide":
                 self._json({"error": f"no endpoint {self.path}"}, HTTPStatus.NOT_FOUND)
                 return
             try:
-                body = json.loads(self.rfile.read(int(self.headers.get("Content-Length", 0))))
+                body = self.read_json()
                 first, last, reject = int(body["first"]), int(body["last"]), bool(body["rejected"])
             except (ValueError, KeyError, TypeError):
                 self._json({"error": 'send {"first": A, "last": B, "rejected": true|false}'}, HTTPStatus.BAD_REQUEST)
