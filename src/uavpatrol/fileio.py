@@ -16,6 +16,18 @@ from pathlib import Path
 from uavpatrol.errors import UserError
 
 
+def read_json(path, what: str):
+    """The JSON value in the file ``path``; UserError naming ``what`` (``route``, ``geofence``,
+    ...) and the file when it is missing, unreadable or not JSON."""
+    path = Path(path)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise UserError(f"{what} file {path} does not exist; give the path of a JSON file") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UserError(f"cannot read {what} {path}: {exc}; fix or regenerate it") from exc
+
+
 def ensure_writable_parent(path: Path) -> None:
     """Create ``path``'s parent folder; UserError if that is impossible."""
     parent = Path(path).resolve().parent

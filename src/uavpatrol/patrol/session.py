@@ -11,13 +11,12 @@ replay OUT/flight.jsonl`` replays it).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.errors import UserError
-from uavpatrol.fileio import atomic_output_dir
+from uavpatrol.fileio import atomic_output_dir, read_json
 from uavpatrol.policy.loading import load_policy
 from uavpatrol.policy.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
 from uavpatrol.patrol.report import OverlayVideo, draw_route, write_outputs
@@ -31,15 +30,6 @@ FLIGHT_LOG = "flight.jsonl"
 """The patrol's flight log in its folder, as ``uavpatrol fly --log`` writes one (``uavpatrol replay`` reads it)."""
 
 
-def _read_json(path: Path, what: str):
-    try:
-        return json.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise UserError(f"{what} file {path} does not exist; give the path of a JSON file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise UserError(f"{what} file {path} is not readable JSON ({exc}); fix or regenerate it") from exc
-
-
 def load_route(spec: str, world, seed: int, length_m: float = 1000.0, turns: int = 3) -> Route:
     """``auto`` (generated, deterministic per ``seed``) or a route.json path; UserError otherwise."""
     if spec == "auto":
@@ -48,7 +38,7 @@ def load_route(spec: str, world, seed: int, length_m: float = 1000.0, turns: int
         except ValueError as exc:
             raise UserError(f"world {world.name}: {exc}") from exc
     try:
-        route = Route.from_dict(_read_json(Path(spec), "route"))
+        route = Route.from_dict(read_json(spec, "route"))
         route.polyline(world.roads)
     except (ValueError, KeyError, IndexError) as exc:
         raise UserError(f"route {spec}: {exc}; give a route.json written for this world or --route auto") from exc

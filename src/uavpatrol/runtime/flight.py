@@ -10,7 +10,6 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -20,6 +19,7 @@ from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.instruction_file import TimedInput
 from uavpatrol.control.instructions import Instruction
 from uavpatrol.errors import UserError
+from uavpatrol.fileio import read_json
 from uavpatrol.link.base import DroneLink, LinkError
 from uavpatrol.link.geo import GeoOrigin
 from uavpatrol.runtime.bus import MessageBus
@@ -70,11 +70,7 @@ def load_geofence(path, origin=None) -> tuple[tuple[float, float], ...]:
     (metres in the flight's frame) or a GeoJSON Polygon / Feature / FeatureCollection in
     lon/lat degrees (converted with ``origin``, a :class:`uavpatrol.link.geo.GeoOrigin`).
     UserError naming the file for anything else."""
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise UserError(f"cannot read geofence {path}: {exc}") from exc
+    data = read_json(path, "geofence")
     try:
         if isinstance(data, dict) and "points_m" in data:
             points = [(float(x), float(y)) for x, y in data["points_m"]]

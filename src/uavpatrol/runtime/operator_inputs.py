@@ -11,12 +11,12 @@ patrol is told exactly what a flight is.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 from uavpatrol.control.instruction_file import TimedInput, parse_instruction_entries
 from uavpatrol.control.instructions import Instruction
 from uavpatrol.control.state_machine import PatrolEvent
 from uavpatrol.errors import UserError
+from uavpatrol.fileio import read_json
 from uavpatrol.messages import Operator
 
 
@@ -24,11 +24,7 @@ def load_instructions(path) -> tuple[list[Instruction], list[TimedInput]]:
     """(map instructions, inputs given during the flight by time) from an instructions file
     (:mod:`uavpatrol.control.instruction_file`) or a route file; UserError naming the file
     and the entry when one is invalid."""
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise UserError(f"cannot read instructions {path}: {exc}") from exc
+    data = read_json(path, "instructions")
     try:
         map_instructions, timed = parse_instruction_entries(data)
         for entry in timed:
