@@ -56,6 +56,24 @@ def test_lateral_wander_is_small_smooth_and_capped_by_road_width():
         assert np.abs(np.diff(offsets)).max() < 0.01  # per frame [m]: smooth
 
 
+def test_weaving_walk_swings_the_heading_and_stays_within_its_share_of_the_road():
+    for width, sway_cap in ((10.0, 1.5), (2.0, 0.6)):
+        nav = Navigator(straight_network(width_m=width, length_m=2000.0), NavigatorConfig(weave_m=1.5),
+                        np.random.default_rng(0), start=Leg(0, True), start_arc_m=0.0)
+        states = walk(nav, 60.0)
+        offsets = np.array([s.position_m[1] for s in states])
+        headings = np.degrees([s.heading_rad for s in states])
+        assert np.abs(offsets).max() <= sway_cap + 0.4  # the sway's cap plus the plain wander
+        crossings = np.count_nonzero(np.diff(np.sign(headings[30:])) != 0)
+        assert crossings >= 2 * 60.0 / 8.0 - 1  # a full sway every 4-8 s: two heading sign changes
+    nav = Navigator(straight_network(width_m=10.0, length_m=2000.0), NavigatorConfig(weave_m=1.5),
+                    np.random.default_rng(0), start=Leg(0, True), start_arc_m=0.0)
+    headings = np.degrees([s.heading_rad for s in walk(nav, 60.0)])
+    assert 30.0 < np.abs(headings).max() < 45.0
+    with pytest.raises(ValueError, match="weave_m"):
+        NavigatorConfig(weave_m=-1.0)
+
+
 def test_junction_turns_are_random_but_never_straight_back():
     net = cross_network()
     arriving = Leg(1, False)  # walking west from the east dead end into the junction

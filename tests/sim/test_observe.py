@@ -97,6 +97,7 @@ def error_run(capsys, out, *args):
     (["--frames", "2", "--pitch", "60"], "--pitch"),
     (["--frames", "2", "--width", "321"], "even"),
     (["--frames", "2", "--route", "1,x"], "--route"),
+    (["--frames", "2", "--weave", "-1"], "--weave"),
 ])
 def test_bad_input_gives_one_error_line_and_no_output(tmp_path, capsys, args, message):
     code, err = error_run(capsys, tmp_path / "out", *args)

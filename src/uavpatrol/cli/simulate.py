@@ -30,6 +30,8 @@ def register(subparsers) -> None:
     observe.add_argument("--perfect-tracker", action="store_true",
                          help="the drone holds the navigator exactly on the target point, facing the walk")
     observe.add_argument("--route", help="comma-separated node ids the navigator walks first, e.g. 3,7,12")
+    observe.add_argument("--weave", type=float, default=0.0, metavar="METRES",
+                         help="a weaving walk: sway this far to either side of the road every 4-8 s (default 0: none)")
     observe.add_argument("--quiet", action="store_true", help="no progress bar")
     observe.set_defaults(handler=run_observe)
 
@@ -73,6 +75,7 @@ def _load_world(args):
 
 def observation_config(args):
     """The :class:`ObservationConfig` of the command line; UserError naming a bad option."""
+    from uavpatrol.sim.navigator import NavigatorConfig
     from uavpatrol.sim.observe import ObservationConfig
     from uavpatrol.sim.photometric import PhotometricConfig
     from uavpatrol.sim.tracking_drone import TrackerConfig
@@ -81,13 +84,15 @@ def observation_config(args):
         raise UserError(f"--frames {args.frames}: give a positive number of frames")
     if not 0.0 <= args.pitch <= 45.0:
         raise UserError(f"--pitch {args.pitch}: the camera pitch must lie in 0..45 deg from nadir")
+    if not args.weave >= 0.0:
+        raise UserError(f"--weave {args.weave}: give the sway to either side in metres, 0 or more")
     try:
         tracker = TrackerConfig(altitude_m=args.altitude, pitch_from_nadir_rad=math.radians(args.pitch),
                                 perfect=args.perfect_tracker)
         return ObservationConfig(
             frames=args.frames, seed=args.seed, fps=args.fps, width_px=args.width, height_px=args.height,
             hfov_deg=args.hfov, tracker=tracker, photometric=PhotometricConfig(enabled=not args.no_photometric),
-            route=_route(args.route),
+            route=_route(args.route), navigator=NavigatorConfig(weave_m=args.weave),
         )
     except ValueError as exc:
         raise UserError(f"{exc}; fix that option") from exc

@@ -1,7 +1,10 @@
 """The navigator: a person walking the roads like a pedestrian patrolling them. Pure numpy.
 
 The navigator keeps near a road's centre line (with a small, smooth lateral wander), at
-a walking speed drawn per walk from 1.0-1.8 m/s with a slight slow variation. At a
+a walking speed drawn per walk from 1.0-1.8 m/s with a slight slow variation. A *weaving*
+walk (``NavigatorConfig.weave_m``) crosses from side to side of the road every few
+seconds instead, so that the walking direction swings continually: footage where a
+direction label must follow the walker's heading, not the road's. At a
 junction they take a random branch (never straight back) or follow a given route of
 node ids; at a dead end they turn around. Steering is pure pursuit of a point
 ``lookahead_m`` ahead on the centre line, so corners are cut smoothly like a walker's
@@ -26,6 +29,8 @@ CARROT_STEP_M = 0.01
 """Resolution [m] of that search."""
 SHARP_TURN_RAD = math.pi / 3
 """Beyond this angle to the pursuit point the walker slows almost to a stop and turns on the spot."""
+WEAVE_MAX_WIDTH_SHARE = 0.3
+"""A weaving walk sways at most this share of the road width to either side of the centre line."""
 
 
 @dataclass(frozen=True)
@@ -249,6 +254,12 @@ class NavigatorConfig:
     straight_on: float = 0.0
     """Chance [0-1] that at a junction the walker goes straight on, where a road does
     (:func:`next_leg`); otherwise, and at 0, a random branch."""
+    weave_m: float = 0.0
+    """Amplitude [m] of a weaving walk: a side-to-side sway of the pursuit point across the
+    road, on top of the wander, never above :data:`WEAVE_MAX_WIDTH_SHARE` of the road width;
+    0 = a plain walk."""
+    weave_period_s: tuple[float, float] = (4.0, 8.0)
+    """Range [s] from which each weaving walk draws the period of one full sway (left and back)."""
 
     def __post_init__(self):
         if not 0.1 <= self.speed_min_mps <= self.speed_max_mps <= 5.0:
@@ -266,6 +277,10 @@ class NavigatorConfig:
             raise ValueError(f"max_turn_rate_rps must be positive, got {self.max_turn_rate_rps}")
         if not 0.0 <= self.straight_on <= 1.0:
             raise ValueError(f"straight_on must lie in [0, 1], got {self.straight_on}")
+        if self.weave_m < 0.0:
+            raise ValueError(f"weave_m must be >= 0, got {self.weave_m}")
+        if not 0.0 < self.weave_period_s[0] <= self.weave_period_s[1]:
+            raise ValueError(f"weave_period_s must be an increasing positive pair, got {self.weave_period_s}")
 
 
 @dataclass(frozen=True)
@@ -318,6 +333,10 @@ class Navigator:
         self._speed_phase = float(rng.uniform(0, 2 * math.pi))
         self._wander_periods = rng.uniform(*config.wander_period_s, size=2)
         self._wander_phases = rng.uniform(0, 2 * math.pi, size=2)
+        self._weave_period_s, self._weave_phase = math.inf, 0.0
+        if config.weave_m > 0.0:  # drawn only for weaving walks: plain walks keep their random streams
+            self._weave_period_s = float(rng.uniform(*config.weave_period_s))
+            self._weave_phase = float(rng.uniform(0, 2 * math.pi))
         self._carrot_arc = 0.0
         self._position = self.path.points([0.0])[0]
         self.path.ensure(CARROT_SEARCH_M)
@@ -337,10 +356,14 @@ class Navigator:
         return self._base_speed * (1.0 + self.config.speed_variation * wave)
 
     def wander_m(self, time_s: float, road_width_m: float) -> float:
-        """Lateral offset [m] (positive = right of the walking direction) of the pursuit point."""
+        """Lateral offset [m] (positive = right of the walking direction) of the pursuit point: wander plus weave."""
         amplitude = min(self.config.wander_m, 0.15 * road_width_m)
         waves = np.sin(2 * math.pi * time_s / self._wander_periods + self._wander_phases)
-        return float(amplitude * waves.sum() / 2.0)
+        wander = float(amplitude * waves.sum() / 2.0)
+        if self.config.weave_m > 0.0:
+            sway = min(self.config.weave_m, WEAVE_MAX_WIDTH_SHARE * road_width_m)
+            wander += sway * math.sin(2 * math.pi * time_s / self._weave_period_s + self._weave_phase)
+        return wander
 
     def _advance_carrot(self) -> None:
         """Move the pursuit point forward until it lies ``lookahead_m`` from the navigator."""
