@@ -1,4 +1,5 @@
-"""``uavpatrol bench [NAME ...]``: run benchmarks and record them in docs/benchmarks.md."""
+"""``uavpatrol bench [NAME ...]``: run benchmarks; results go to runs/bench/benchmarks.md, or with
+``--record`` into the tracked docs/benchmarks.md."""
 
 from __future__ import annotations
 
@@ -8,7 +9,13 @@ import pkgutil
 
 import uavpatrol.bench
 from uavpatrol.bench import record
+from uavpatrol.cli.extras import require_training_extra
 from uavpatrol.errors import UserError
+
+DEFAULT_OUT = "runs/bench/benchmarks.md"
+RECORD_DOC = "docs/benchmarks.md"
+NEEDS_TRAINING = ("control", "infer", "train")
+"""Benchmarks that time or export PyTorch models: they need the training extra."""
 
 
 def available() -> list[str]:
@@ -16,10 +23,18 @@ def available() -> list[str]:
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("bench", help="run benchmarks, write docs/benchmarks.md")
+    parser = subparsers.add_parser(
+        "bench", help=f"run benchmarks, write {DEFAULT_OUT} (--record: {RECORD_DOC})",
+        description=f"Run the named benchmarks (default: all) and write each one's section of figures into "
+                    f"--out ({DEFAULT_OUT}); --record writes them into the tracked {RECORD_DOC} instead. "
+                    f"{', '.join(NEEDS_TRAINING)} need the training extra.")
     parser.add_argument("names", nargs="*", help=f"benchmarks to run (default: all of {', '.join(available())})")
-    parser.add_argument("--doc", default="docs/benchmarks.md", help="markdown file to update")
-    parser.add_argument("--no-record", action="store_true", help="print only, do not update --doc")
+    parser.add_argument("--out", default=DEFAULT_OUT, metavar="FILE.md",
+                        help=f"markdown file the sections go to without --record (default {DEFAULT_OUT})")
+    parser.add_argument("--record", nargs="?", const=RECORD_DOC, default=None, metavar="DOC",
+                        help=f"record the sections into this markdown doc instead (bare --record: {RECORD_DOC})")
+    parser.add_argument("--doc", dest="record", help=argparse.SUPPRESS)
+    parser.add_argument("--no-record", action="store_true", help="print only, write no file")
     for name in available():
         module = importlib.import_module(f"uavpatrol.bench.{name}")
         group = parser.add_argument_group(name)
@@ -33,12 +48,17 @@ def run(args: argparse.Namespace) -> int:
     if unknown:
         raise UserError(f"unknown benchmark(s) {', '.join(unknown)}; choose from {', '.join(available())}")
     for name in names:
+        if name in NEEDS_TRAINING:
+            require_training_extra(f"uavpatrol bench {name}")
+    target = args.record or args.out
+    for name in names:
         module = importlib.import_module(f"uavpatrol.bench.{name}")
         print(f"== bench {name}", flush=True)
         result = module.run(args)
-        for figure, measured, target in result.rows:
-            print(f"  {figure}: {measured}   ({target})")
+        for figure, measured, target_text in result.rows:
+            print(f"  {figure}: {measured}   ({target_text})")
         if not args.no_record:
-            path = record(result, args.doc, command=f"uavpatrol bench {name}")
+            path = record(result, target, command=f"uavpatrol bench {name}")
             print(f"  recorded in {path}")
     return 0
+

@@ -9,6 +9,7 @@ import sys
 
 import uavpatrol
 import uavpatrol.cli
+from uavpatrol.cli.extras import NEEDS_TRAINING, require_training_extra
 from uavpatrol.errors import UserError
 
 
@@ -36,6 +37,8 @@ def main(argv=None) -> int:
         parser.print_help()
         return 2
     try:
+        if args.command in NEEDS_TRAINING:
+            require_training_extra(f"uavpatrol {args.command}", NEEDS_TRAINING[args.command])
         result = args.handler(args)
     except UserError as exc:
         print(f"uavpatrol: error: {exc}", file=sys.stderr)

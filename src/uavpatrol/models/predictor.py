@@ -3,6 +3,9 @@ whatever the model file (a training RUN folder, a .pt checkpoint, an exported .o
 
 It always goes through :mod:`uavpatrol.data.preprocess` and :mod:`uavpatrol.models.decode`,
 so PyTorch and ONNX Runtime answers differ only by floating-point rounding.
+
+PyTorch is imported only for a ``.pt`` checkpoint or an in-memory model: an ``.onnx`` file
+needs ONNX Runtime alone, so the runtime installs without the training extra.
 """
 
 from __future__ import annotations
@@ -11,26 +14,31 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
-import torch
-from torch import nn
 
 from uavpatrol.data.preprocess import preprocess_frames, preprocess_views
 from uavpatrol.errors import UserError
-from uavpatrol.models import registry
 from uavpatrol.models.decode import DecodeSpec, Prediction, decode
 from uavpatrol.models.onnx_predictor import OnnxBackend
 
 __all__ = ["Predictor", "Prediction"]
 
+TRAINING_EXTRA = "pip install 'uavpatrol[train]'"
+"""How to add PyTorch, ONNX and TensorBoard to a runtime-only install."""
+
 
 class TorchBackend:
-    """An eval-mode PyTorch model: (B, 3, 100, 400) float32 numpy -> dict of numpy outputs."""
+    """An eval-mode PyTorch model (a ``torch.nn.Module``): (B, 3, 100, 400) float32 numpy ->
+    dict of numpy outputs."""
 
-    def __init__(self, model: nn.Module, device: str = "cpu"):
+    def __init__(self, model, device: str = "cpu"):
+        import torch
+
+        self.torch = torch
         self.device = torch.device(device)
         self.model = model.eval().to(self.device)
 
     def __call__(self, batch: np.ndarray) -> dict[str, np.ndarray]:
+        torch = self.torch
         with torch.inference_mode():
             out = self.model(torch.from_numpy(np.ascontiguousarray(batch, np.float32)).to(self.device))
         return {k: v.float().cpu().numpy() for k, v in out.items()}
@@ -52,8 +60,10 @@ class Predictor:
         self.metadata = metadata or {}
 
     @classmethod
-    def from_model(cls, model: nn.Module, device: str = "cpu") -> Predictor:
-        """Wrap an in-memory PyTorch model (put in eval mode)."""
+    def from_model(cls, model, device: str = "cpu") -> Predictor:
+        """Wrap an in-memory PyTorch model (a ``torch.nn.Module`` of the registry; put in eval mode)."""
+        from uavpatrol.models import registry
+
         args = registry.model_args(model)
         return cls(TorchBackend(model, device), registry.model_name(model), DecodeSpec.from_model_args(args),
                    metadata={"model_args": args})
@@ -63,11 +73,10 @@ class Predictor:
         """Load a RUN folder (its best.pt), a .pt checkpoint, or a .onnx file.
 
         ``device`` applies to PyTorch checkpoints, ``intra_op_threads`` to ONNX Runtime.
-        Raises UserError (naming the file) for a missing or foreign file, or one whose
-        outputs the decoder cannot read (:meth:`checked`).
+        Raises UserError (naming the file) for a missing or foreign file, one whose outputs
+        the decoder cannot read (:meth:`checked`), or a PyTorch checkpoint without PyTorch
+        installed (saying which extra to install).
         """
-        from uavpatrol.models.checkpoint import model_from_checkpoint, read_checkpoint, resolve_checkpoint_path
-
         path = Path(path)
         if not path.exists():
             raise UserError(f"model {path} does not exist; give a RUN folder, a .pt checkpoint or a .onnx file")
@@ -76,6 +85,11 @@ class Predictor:
             meta = backend.metadata
             return cls(backend, meta["model_name"], DecodeSpec.from_model_args(meta["model_args"]),
                        source=str(path), metadata=meta).checked()
+        try:
+            from uavpatrol.models.checkpoint import model_from_checkpoint, read_checkpoint, resolve_checkpoint_path
+        except ImportError as exc:
+            raise UserError(f"model {path} is a PyTorch checkpoint, which needs the training extra ({exc.name} is "
+                            f"not installed): {TRAINING_EXTRA}; or give its .onnx export") from exc
         file = resolve_checkpoint_path(path)
         ckpt = read_checkpoint(file)
         model = model_from_checkpoint(ckpt, file)
