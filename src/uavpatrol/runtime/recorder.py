@@ -7,7 +7,8 @@
   ``uavpatrol label DIR/frames --box ... --out DATASET`` reads them as its frame folder;
 - ``DIR/frames.csv``: one row per kept frame: its file, the link's frame index, its
   capture and arrival times (``*_time_s``: seconds since the recording started, on the
-  monotonic clock; ``arrival_unix_s``: wall clock, to match a ``.tlog``) and the latest
+  monotonic clock; ``arrival_unix_s``: wall clock, to match a ``.tlog``; ``source_time_s``:
+  the sender's own time stamp where the wire carries one, as the sim protocol does) and the latest
   telemetry then (position [m], altitude [m], yaw [rad], WGS84 [deg], battery [%], mode);
 - ``DIR/recording.json``: frames kept, frames the link delivered that were skipped
   while a frame was being written (``skipped``), the frame size;
@@ -32,8 +33,8 @@ from uavpatrol.errors import UserError
 from uavpatrol.link.base import DroneLink
 
 JPEG_QUALITY = 95
-COLUMNS = ("file", "link_index", "capture_time_s", "arrival_time_s", "arrival_unix_s", "x_m", "y_m", "altitude_m",
-           "yaw_rad", "lat_deg", "lon_deg", "battery_percent", "mode")
+COLUMNS = ("file", "link_index", "capture_time_s", "arrival_time_s", "arrival_unix_s", "source_time_s", "x_m", "y_m",
+           "altitude_m", "yaw_rad", "lat_deg", "lon_deg", "battery_percent", "mode")
 
 
 class FlightRecorder:
@@ -99,6 +100,7 @@ class FlightRecorder:
             self._csv.writerow([
                 f"frames/{name}", frame.index, f"{frame.capture_time_s - self._t0:.4f}",
                 f"{frame.arrival_time_s - self._t0:.4f}", f"{arrival_unix:.4f}",
+                "" if frame.source_time_s is None else f"{frame.source_time_s:.6f}",
                 *(("",) * 8 if t is None else (
                     f"{t.x_m:.3f}", f"{t.y_m:.3f}", f"{t.altitude_m:.3f}", f"{t.yaw_rad:.5f}",
                     "" if t.lat_deg is None else f"{t.lat_deg:.8f}", "" if t.lon_deg is None else f"{t.lon_deg:.8f}",

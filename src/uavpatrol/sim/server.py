@@ -21,6 +21,13 @@ protocol's :data:`simproto.COMMAND_TIMEOUT_S`, ArduPilot's ``GUID_TIMEOUT``, PX4
 ``COM_OF_LOSS_T``), then a hover.
 Per step flown in the velocity mode it scores the TRUE pose with
 :func:`uavpatrol.sim.scores.frame_scores` (the paper's direction and translation scores).
+
+With ``walker`` set, the camera films a navigator walking the road ahead of the
+drone (:mod:`uavpatrol.sim.lead_walker`, drawn by :func:`uavpatrol.sim.render.draw_navigator`
+over the frame's camera effects), so that a flight recorded with ``fly --record`` labels
+with ``uavpatrol label``; :attr:`SimServer.walker_truth` holds the exact label of every
+step (:func:`uavpatrol.sim.truth.frame_truth`), keyed by the time stamp the sim protocol
+gives its frames, and :meth:`SimServer.write_walker_truth` writes it as CSV.
 """
 
 from __future__ import annotations
@@ -29,6 +36,9 @@ import math
 import threading
 import time
 from dataclasses import dataclass
+
+import csv
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -39,7 +49,10 @@ from uavpatrol.link.vehicle import VEHICLE_MODES, DroneSnapshot
 from uavpatrol.link.geo import GeoOrigin
 from uavpatrol.link.mjpeg_server import MjpegServer
 from uavpatrol.link.sim_vehicle import SimProtocolServer
+from uavpatrol.sim.lead_walker import LeadWalker, LeadWalkerConfig
+from uavpatrol.sim.render import draw_navigator
 from uavpatrol.sim.scores import frame_scores
+from uavpatrol.sim.truth import frame_truth
 
 TAKEOFF_CLIMB_MPS = 3.0
 LAND_DESCENT_MPS = 2.0
@@ -71,6 +84,8 @@ class ServeConfig:
     setpoint_timeout_s: float | None = None
     """How long [s] the MAVLink side flies the last setpoint on when they stop; None: the
     autopilot's default (ArduPilot GUID_TIMEOUT 3 s, PX4 COM_OF_LOSS_T 1 s)."""
+    walker: LeadWalkerConfig | None = None
+    """A navigator walking ahead of the drone in its camera (None: an empty road)."""
 
     def __post_init__(self):
         if not 1.0 <= self.rate_hz <= 60.0:
@@ -215,6 +230,14 @@ class SimVehicle:
             return self._snapshot
 
 
+WALKER_TRUTH_COLUMNS = ("step", "time_s", "box_x", "box_y", "box_w", "box_h", "navigator_x", "navigator_y",
+                        "direction", "translation", "road_width_frac", "navigator_x_m", "navigator_y_m",
+                        "walk_heading_rad")
+"""The walker's truth per step: ``time_s`` the env time the sim protocol stamps the frame
+with; the columns of ``simulate observe``'s truth.csv otherwise (``direction`` and
+``translation`` of the pair step -> step + 1)."""
+
+
 @dataclass(frozen=True)
 class EnvState:
     """What one env step gives the server. The position reported is the env's GPS fix when
@@ -264,6 +287,9 @@ class SimServer:
         self.steps = 0
         self.scores: list[tuple[float, float]] = []
         """(direction, translation) score of the TRUE pose at each step flown in the velocity mode."""
+        self.walker: LeadWalker | None = None
+        self.walker_truth: list[dict] = []
+        """With a walker: per step, the exact label of its frame (:data:`WALKER_TRUTH_COLUMNS`)."""
 
     def open(self) -> None:
         """Reset the env (the first reset of a world builds its ground tiles: seconds) and open
@@ -274,6 +300,8 @@ class SimServer:
         observation, info = self.env.reset(seed=self.seed, start=self.start_pose)
         self._state = EnvState.of(observation, info, False)
         self._update_vehicle(self._state)
+        if self.config.walker is not None:
+            self.walker = self._start_walker(self._state)
         cfg = self.config
         if cfg.sim_port is not None:
             self.sim_server = SimProtocolServer(self.vehicle, cfg.host, cfg.sim_port, cfg.rate_hz).start()
@@ -301,6 +329,49 @@ class SimServer:
         return self.vehicle.update(state.time_s, self.env.config.dt_s, state.x_m, state.y_m, state.yaw_rad,
                                    state.body_velocity, state.yaw_rate_rps, state.battery_percent)
 
+    def _start_walker(self, state: "EnvState") -> LeadWalker:
+        """The walker starts under the drone, on its start leg (the first of the env's route)."""
+        roads, leg = self.env.world.roads, self.env.route[0]
+        nearest = roads.nearest((state.true_x_m, state.true_y_m))
+        arc = nearest.arc_m if leg.from_start else roads.road(leg.road_id).length_m - nearest.arc_m
+        return LeadWalker(roads, leg, arc, self.config.walker, np.random.default_rng(self.seed))
+
+    def _film_walker(self, state: "EnvState") -> np.ndarray:
+        """The frame with the walker drawn in; its truth row, labelled once the next step is known."""
+        pose, navigator = self.env.pose, self.walker.state
+        if self.walker_truth:
+            self._label_last_truth(navigator)
+        truth = frame_truth(self.env.intrinsics, self.env.world.roads, self.steps, state.time_s, pose, navigator)
+        self._last_truth = truth
+        box = truth.box
+        self.walker_truth.append({
+            "step": self.steps, "time_s": round(state.time_s, 6), "box_x": box.x_px, "box_y": box.y_px,
+            "box_w": box.width_px, "box_h": box.height_px, "navigator_x": box.centre_u_px,
+            "navigator_y": box.centre_v_px, "direction": None, "translation": None,
+            "navigator_x_m": float(navigator.position_m[0]), "navigator_y_m": float(navigator.position_m[1]),
+            "walk_heading_rad": navigator.heading_rad, "road_width_frac": truth.road_width_frac})
+        return draw_navigator(state.image_bgr.copy(), self.env.intrinsics, pose, navigator)
+
+    def _label_last_truth(self, navigator) -> None:
+        last = self._last_truth
+        labelled = frame_truth(self.env.intrinsics, self.env.world.roads, last.frame, last.time_s, last.pose,
+                               last.navigator, self.env.pose, navigator)
+        self.walker_truth[-1].update(direction=labelled.direction, translation=labelled.translation)
+
+    def write_walker_truth(self, path) -> Path:
+        """Write :attr:`walker_truth` as CSV (:data:`WALKER_TRUTH_COLUMNS`; numbers in px, m,
+        rad; the last step's labels empty); ValueError without a walker."""
+        if self.walker is None:
+            raise ValueError("this server films no walker: give ServeConfig(walker=...)")
+        path = Path(path)
+        with path.open("w", newline="", encoding="utf-8") as f:
+            writer = csv.writer(f)
+            writer.writerow(WALKER_TRUTH_COLUMNS)
+            for row in self.walker_truth:
+                writer.writerow(["" if row[c] is None else (f"{row[c]:.6g}" if isinstance(row[c], float) else row[c])
+                                 for c in WALKER_TRUTH_COLUMNS])
+        return path
+
     def run(self) -> None:
         """Step the env in real time (after :meth:`open`) until :meth:`stop`, the duration, or
         the episode's end (off the roads, battery empty, time limit)."""
@@ -309,7 +380,8 @@ class SimServer:
         next_time = started
         while not self._stop.is_set():
             snapshot = self._update_vehicle(state)
-            ok, jpeg = cv2.imencode(".jpg", state.image_bgr, [cv2.IMWRITE_JPEG_QUALITY, self.config.jpeg_quality])
+            image = state.image_bgr if self.walker is None else self._film_walker(state)
+            ok, jpeg = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, self.config.jpeg_quality])
             if ok:
                 if self.sim_server is not None:
                     self.sim_server.broadcast(snapshot, self.steps, jpeg.tobytes())
@@ -325,6 +397,8 @@ class SimServer:
                 break
             command = self.vehicle.command(state.true_x_m, state.true_y_m, state.yaw_rad)
             state = EnvState.of(*_step(self.env, command))
+            if self.walker is not None:
+                self.walker.advance(dt, (state.true_x_m, state.true_y_m), state.yaw_rad, state.body_velocity[0])
             self.steps += 1
 
     def mean_scores(self) -> tuple[float, float] | None:
