@@ -28,13 +28,13 @@ def probe(*argv):
 def test_help_loads_no_heavy_library_and_lists_every_command():
     code, commands, heavy, _ = probe("--help")
     assert (code, heavy) == (0, [])
-    assert {"bench", "evaluate", "fly", "label", "patrol", "patrol-bench", "simulate-serve", "station",
+    assert {"bench", "dataset", "evaluate", "fly", "label", "patrol", "predict", "simulate", "station",
             "train"} <= set(commands)
 
 
 def test_argument_errors_load_no_heavy_library():
-    code, _, heavy, stderr = probe("fly", "--link", "sim")
-    assert (code, heavy) == (2, []) and "the following arguments are required: --model" in stderr
+    code, _, heavy, stderr = probe("fly", "--altitude", "high")
+    assert (code, heavy) == (2, []) and "argument --altitude: invalid float value: 'high'" in stderr
     code, _, heavy, stderr = probe("label", "video.mp4", "--box", "1,2,3,4", "--out", "x", "--method", "slow")
     assert (code, heavy) == (2, []) and "invalid choice: 'slow' (choose from 'fast', 'sift-full')" in stderr
     code, _, heavy, _ = probe("bench", "--help")

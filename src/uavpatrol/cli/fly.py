@@ -13,11 +13,12 @@ from uavpatrol.errors import UserError
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "fly", help="fly a patrol: policy + controller at 10 Hz over a drone link",
-        description="Fly a patrol over a drone link. --link sim (the simulator of `uavpatrol simulate-serve`), "
+        description="Fly a patrol over a drone link. --link sim (the simulator of `uavpatrol simulate serve`), "
                     "sim:HOST:PORT, mavlink:udp://127.0.0.1:14540 (PX4 / ArduPilot or the simulator), or "
                     "djiapp:HOST:6665 (the authors' DJI Android app protocol). Ctrl-C stops the drone (hold).")
     p.add_argument("--link", default="sim", help="sim | sim:HOST:PORT | mavlink:URL | djiapp:HOST:PORT")
-    p.add_argument("--model", required=True, help="RUN folder, .pt or .onnx model, or 'oracle' (simulator truth)")
+    p.add_argument("--model", default=None,
+                   help="RUN folder, .pt or .onnx model, or 'oracle' (simulator truth); default: the shipped model")
     p.add_argument("--world", help="world seed or road file (.osm, .geojson, ...): needed by --model oracle, and the "
                                    "station's map (a real flight's roads from an OSM file)")
     p.add_argument("--map-image", metavar="FILE",
@@ -153,9 +154,11 @@ def run(args) -> int:
     geofence = load_geofence(args.geofence, origin) if args.geofence else None
     base = load_controller_config(args.controller) if args.controller else ControllerConfig()
     controller = safety_limits(base, args.max_speed, args.max_distance, args.low_battery, geofence)
+    from uavpatrol.cli.common import default_model
     from uavpatrol.policy.road_edges import DEFAULT_EDGE_REFINEMENT
 
-    policy = load_policy(args.model, world, edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT)
+    model = args.model or str(default_model())
+    policy = load_policy(model, world, edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT)
     try:
         watchdog = WatchdogConfig(failsafe_after_s=args.failsafe_after, failsafe_action=args.failsafe)
         loop = LoopConfig(duration_s=args.duration)
@@ -179,7 +182,7 @@ def run(args) -> int:
         station = start_station_thread(hub, station_config.host, station_config.port)
         print(f"ground station on {station.url}" + ("  (control needs the token)" if station_config.token else ""),
               flush=True)
-    print(f"flying {args.model} over {link.name}; Ctrl-C (or SIGTERM) holds the drone and ends the flight",
+    print(f"flying {model} over {link.name}; Ctrl-C (or SIGTERM) holds the drone and ends the flight",
           flush=True)
     try:
         with sigterm_as_interrupt():

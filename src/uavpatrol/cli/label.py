@@ -1,10 +1,12 @@
-"""``uavpatrol label``, ``label-eval``, ``label-batch``, ``label-import-patrol``,
-``label-export-patrol``: the auto-labeler (the paper's Algorithm 1) and its tools."""
+"""``uavpatrol label run|eval|batch|import-patrol|export-patrol``: the auto-labeler (the paper's
+Algorithm 1) and its tools (``uavpatrol label VIDEO`` is ``label run VIDEO``; the older
+``label-eval`` ... names still work, see :mod:`uavpatrol.cli.main`)."""
 
 from __future__ import annotations
 
 import sys
 
+from uavpatrol.cli.common import add_quiet
 from uavpatrol.errors import UserError
 
 METHODS = ("fast", "sift-full")
@@ -31,7 +33,13 @@ def _add_method_options(parser) -> None:
 
 
 def register(subparsers) -> None:
-    label = subparsers.add_parser("label", help="auto-label a navigator video into a training dataset")
+    group = subparsers.add_parser(
+        "label", help="auto-label navigator videos into training datasets, and check the labels",
+        description="`label run VIDEO` labels one video (`uavpatrol label VIDEO ...` means the same), "
+                    "`label batch` many, `label eval` compares labels with simulator truth, "
+                    "`label import-patrol` / `export-patrol` convert from and to the authors' Patrol Dataset.")
+    commands = group.add_subparsers(dest="label_command", metavar="WHAT", required=True)
+    label = commands.add_parser("run", help="auto-label a navigator video into a training dataset")
     label.add_argument("video", help="video file, or a folder of frames (sorted by name)")
     boxes = label.add_mutually_exclusive_group()
     boxes.add_argument("--box", metavar="X,Y,W,H",
@@ -45,20 +53,20 @@ def register(subparsers) -> None:
     label.add_argument("--start-frame", type=int, default=0, metavar="K",
                        help="first frame to label, the one the box refers to (default 0); for a video "
                             "whose navigator appears later")
-    label.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet(label)
     label.add_argument("--port", type=int, default=8766, help="port of the box-drawing page (default 8766; 0: any)")
     label.add_argument("--no-browser", action="store_true", help="only print the box-drawing page's address")
     _add_method_options(label)
     label.set_defaults(handler=run_label)
 
-    evaluate = subparsers.add_parser("label-eval", help="compare auto-labels with simulator truth")
+    evaluate = commands.add_parser("eval", help="compare auto-labels with simulator truth")
     evaluate.add_argument("dataset", help="folder written by `uavpatrol label`")
     evaluate.add_argument("--truth", required=True, help="truth.csv of the simulated video")
     evaluate.add_argument("--out", help="metrics JSON (default DATASET/metrics.json)")
     evaluate.add_argument("--plot", help="error plot PNG (default beside the metrics)")
     evaluate.set_defaults(handler=run_eval)
 
-    batch = subparsers.add_parser("label-batch", help="label many videos (resumable; local workers or Ray)")
+    batch = commands.add_parser("batch", help="label many videos (resumable; local workers or Ray)")
     batch.add_argument("input", help="folder of videos (boxes in VIDEO.box or truth.csv, road widths from truth.csv) "
                        "or a manifest CSV (video, box_x, box_y, box_w, box_h[, road_widths])")
     batch.add_argument("--out", required=True, help="output root: one dataset folder per video")
@@ -72,12 +80,12 @@ def register(subparsers) -> None:
     _add_method_options(batch)
     batch.set_defaults(handler=run_batch)
 
-    imp = subparsers.add_parser("label-import-patrol", help="convert the authors' Patrol Dataset into our layout")
+    imp = commands.add_parser("import-patrol", help="convert the authors' Patrol Dataset into our layout")
     imp.add_argument("root", help="Patrol Dataset root (collections with images/ and a label file)")
     imp.add_argument("--out", required=True, help="output dataset folder")
     imp.set_defaults(handler=run_import)
 
-    exp = subparsers.add_parser("label-export-patrol", help="write our datasets in the Patrol Dataset layout")
+    exp = commands.add_parser("export-patrol", help="write our datasets in the Patrol Dataset layout")
     exp.add_argument("datasets", nargs="+", help="dataset folders written by `uavpatrol label`")
     exp.add_argument("--out", required=True, help="output root (gets direction/ and translation/)")
     exp.set_defaults(handler=run_export)

@@ -1,5 +1,5 @@
-"""``uavpatrol patrol`` (one closed-loop patrol), ``uavpatrol patrol-bench`` (the side-by-side table) and
-``uavpatrol patrol-compare`` (two bench runs, patrol by patrol)."""
+"""``uavpatrol patrol run`` (one closed-loop patrol), ``patrol bench`` (the side-by-side table) and
+``patrol compare`` (two bench runs, patrol by patrol)."""
 
 from __future__ import annotations
 
@@ -8,10 +8,17 @@ import json
 import sys
 from pathlib import Path
 
+from uavpatrol.cli.common import add_quiet, default_model
+
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "patrol", help="fly one patrol in the simulator: policy + controller along a route",
+    group = subparsers.add_parser("patrol", help="closed-loop patrols in the simulator: one, a bench, a comparison",
+                                  description="`patrol run` flies one patrol (`uavpatrol patrol --world ...` "
+                                              "means the same), `patrol bench` flies every policy on held-out "
+                                              "worlds, `patrol compare` pairs two benches patrol by patrol.")
+    commands = group.add_subparsers(dest="patrol_command", metavar="WHAT", required=True)
+    parser = commands.add_parser(
+        "run", help="fly one patrol in the simulator: policy + controller along a route",
         description="A policy (a model, or 'oracle' on simulator truth) and the controller fly the simulated "
                     "drone at 10 Hz along a route with junction instructions. Writes OUT/report.json, "
                     "track.csv, route.json, route.png and video.mp4 (Fig. 6 overlay).")
@@ -19,8 +26,8 @@ def register(subparsers) -> None:
                         help="world seed (0-999 train/tune, >= 1000 evaluation) or road file (.osm, .osm.pbf, "
                              ".geojson, .shp, .gpkg, .graphml)")
     _highways_argument(parser)
-    parser.add_argument("--model", required=True, metavar="RUN_OR_FILE|oracle",
-                        help="RUN folder, .pt checkpoint, .onnx export, or 'oracle'")
+    parser.add_argument("--model", default=None, metavar="RUN_OR_FILE|oracle",
+                        help="RUN folder, .pt checkpoint, .onnx export, or 'oracle' (default: the shipped model)")
     parser.add_argument("--route", default="auto", metavar="FILE|auto",
                         help="route.json (see uavpatrol.patrol.route), or auto: 1 km with 3 junction instructions")
     parser.add_argument("--route-length", type=float, default=1000.0, help="auto route length [m] (default 1000)")
@@ -38,7 +45,7 @@ def register(subparsers) -> None:
     parser.add_argument("--no-video", action="store_true", help="skip video.mp4")
     parser.add_argument("--map-px", type=int, default=1024, help="route.png size [px]; 0 skips it")
     parser.add_argument("--threads", type=int, default=1, help="ONNX Runtime threads (default 1)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_quiet(parser)
     parser.add_argument("--controller", metavar="FILE",
                         help='JSON object of controller constants to change, e.g. {"turn_hold_s": 6}')
     parser.add_argument("--no-edge-refinement", action="store_true",
@@ -47,8 +54,8 @@ def register(subparsers) -> None:
                              "(uavpatrol.policy.network, road_edges, road_ahead)")
     parser.set_defaults(handler=run)
 
-    bench = subparsers.add_parser(
-        "patrol-bench", help="UAVPatrolNet, the oracle and the baselines on the same held-out worlds",
+    bench = commands.add_parser(
+        "bench", help="UAVPatrolNet, the oracle and the baselines on the same held-out worlds",
         description="Fly every policy on WORLDS held-out worlds (seeds from 1000), 1 km routes with 3 "
                     "instructions, 60 m, GPS noise on; print and save the side-by-side table.")
     bench.add_argument("--worlds", type=int, default=20,
@@ -66,10 +73,11 @@ def register(subparsers) -> None:
                             "'oracle' is always added")
     bench.add_argument("--out", type=Path, default=Path("runs/patrol-bench"), help="output folder")
     bench.add_argument("--threads", type=int, default=1, help="ONNX Runtime threads (default 1)")
-    bench.add_argument("--edge-refinement", choices=("on", "off", "both"), default="on",
+    bench.add_argument("--edge-refinement", choices=("on", "off", "both", "no-edges", "no-road-ahead"), default="on",
                        help="the networks with mirror averaging, the road-edge refinement and road-ahead check (on, default), "
                             "without them (off), or "
-                            "both, side by side (each network twice: twice the time)")
+                            "both, side by side (each network twice: twice the time); no-edges / no-road-ahead: "
+                            "all but the road-edge refinement / the road-ahead check, to measure what each rule earns")
     bench.add_argument("--noise-seeds", type=int, default=1, metavar="K",
                        help="fly every route K times, each under its own draw of GPS noise (default 1); "
                             "one draw per route leaves the completion rate to luck")
@@ -86,13 +94,13 @@ def register(subparsers) -> None:
                             "turning 45 deg or more), as a user who knows the road would; not the issue's protocol")
     bench.set_defaults(handler=run_bench)
 
-    compare = subparsers.add_parser(
-        "patrol-compare", help="two patrol-bench runs of the same routes, patrol by patrol",
-        description="Pair the patrols two patrol-bench output folders share (same world, same GPS-noise "
+    compare = commands.add_parser(
+        "compare", help="two patrol bench runs of the same routes, patrol by patrol",
+        description="Pair the patrols two `patrol bench` output folders share (same world, same GPS-noise "
                     "draw): how many each completes, which ones only one of them completes, the exact "
                     "McNemar p-value of that split, and where the failed patrols ended.")
-    compare.add_argument("a", type=Path, metavar="A", help="patrol-bench output folder (e.g. the defaults)")
-    compare.add_argument("b", type=Path, metavar="B", help="patrol-bench output folder (e.g. a variant)")
+    compare.add_argument("a", type=Path, metavar="A", help="`patrol bench` output folder (e.g. the defaults)")
+    compare.add_argument("b", type=Path, metavar="B", help="`patrol bench` output folder (e.g. a variant)")
     compare.add_argument("--policy", metavar="NAME",
                          help="row to compare (default: the first row that is not the oracle)")
     compare.add_argument("--policy-b", metavar="NAME", help="row of B, if it differs from A's")
@@ -131,10 +139,10 @@ def run(args: argparse.Namespace) -> int:
     controller = load_controller_config(args.controller) if args.controller else ControllerConfig()
     world = load_world(args.world, highways=_highways(args.highways))
     request = PatrolRequest(
-        policy=args.model, route=args.route, instructions=args.instructions, seed=args.seed,
+        policy=args.model or str(default_model()), route=args.route, instructions=args.instructions, seed=args.seed,
         route_length_m=args.route_length, turns=args.turns, corners=args.corner_instructions,
         edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT, controller=controller, env=_env(args),
-        video=not args.no_video, map_px=args.map_px, threads=args.threads, progress=not args.no_progress)
+        video=not args.no_video, map_px=args.map_px, threads=args.threads, progress=not args.quiet)
     report = patrol_to_folder(world, request, args.out,
                               on_warning=lambda text: print(f"warning: {text}", file=sys.stderr))
     print(f"direction score {report['direction_score']:.1%}, translation score {report['translation_score']:.1%}, "

@@ -6,8 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from uavpatrol.cli.common import default_model
 from uavpatrol.errors import UserError
-from uavpatrol.models.shipped import DEFAULT_MODEL
 
 CANDIDATE_THRESHOLD = 0.3
 """Relative density above which a direction is a candidate (the flight script's 0.3)."""
@@ -23,14 +23,6 @@ def register(subparsers) -> None:
                    help="relative density threshold for candidates (default 0.3)")
     p.add_argument("--json", action="store_true", help="JSON lines (the default output; kept for clarity)")
     p.set_defaults(handler=run)
-
-
-def default_model() -> Path:
-    if not DEFAULT_MODEL.is_file():
-        raise UserError(f"no --model given and the shipped model {DEFAULT_MODEL} is missing; train one with "
-                        "`uavpatrol train --data DIR ... --out RUN`, then pass --model RUN or export it with "
-                        f"`uavpatrol export --model RUN --out {DEFAULT_MODEL}`")
-    return DEFAULT_MODEL
 
 
 def prediction_record(image: str, prediction, threshold: float) -> dict:

@@ -1,4 +1,5 @@
-"""``uavpatrol simulate observe|map``: observation footage and top-down maps of the built-in simulator."""
+"""``uavpatrol simulate observe|map|serve``: observation footage, top-down maps and the served
+drone of the built-in simulator (``serve``: :mod:`uavpatrol.cli.simulate_serve`)."""
 
 from __future__ import annotations
 
@@ -7,20 +8,26 @@ import math
 
 from pathlib import Path
 
+from uavpatrol.cli import simulate_serve
+from uavpatrol.cli.common import add_quiet
 from uavpatrol.errors import UserError
 from uavpatrol.fileio import ensure_writable_parent
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("simulate", help="simulated observation footage and world maps")
+    parser = subparsers.add_parser("simulate", help="the built-in simulator: observation footage, maps, a served drone")
     commands = parser.add_subparsers(dest="simulate_command", metavar="WHAT", required=True)
 
-    observe = commands.add_parser("observe", help="film a navigator walking the roads: video.mp4, truth.csv, meta.json")
+    observe = commands.add_parser(
+        "observe", help="film a navigator walking the roads: video.mp4, truth.csv, meta.json",
+        description="A follow-me drone films the navigator walking a world's roads: OUT/video.mp4, the exact "
+                    "labels and homographies of every frame (truth.csv) and meta.json. Label the video with "
+                    "`uavpatrol label run OUT/video.mp4 --box-from-truth OUT/truth.csv --out DATASET`.")
     _world_arguments(observe)
     observe.add_argument("--seed", type=int, default=0, help="observation seed: walk, tracker, camera effects")
     observe.add_argument("--frames", type=int, default=300, help="number of frames (default 300)")
     observe.add_argument("--out", required=True, help="output folder (replaced if it exists)")
-    observe.add_argument("--fps", type=float, default=30.0)
+    observe.add_argument("--fps", type=float, default=30.0, help="frames per second of the video (default 30)")
     observe.add_argument("--width", type=int, default=1920, help="frame width [px] (even)")
     observe.add_argument("--height", type=int, default=1080, help="frame height [px] (even)")
     observe.add_argument("--hfov", type=float, default=70.0, help="horizontal field of view [deg]")
@@ -32,7 +39,7 @@ def register(subparsers) -> None:
     observe.add_argument("--route", help="comma-separated node ids the navigator walks first, e.g. 3,7,12")
     observe.add_argument("--weave", type=float, default=0.0, metavar="METRES",
                          help="a weaving walk: sway this far to either side of the road every 4-8 s (default 0: none)")
-    observe.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet(observe)
     observe.set_defaults(handler=run_observe)
 
     draw = commands.add_parser("map", help="draw the world top-down as a PNG (+ a .json with its transform)")
@@ -40,6 +47,8 @@ def register(subparsers) -> None:
     draw.add_argument("--out", required=True, help="output .png")
     draw.add_argument("--metres-per-px", type=float, help="map scale (default: fit into 2048 px)")
     draw.set_defaults(handler=run_map)
+
+    simulate_serve.register_serve(commands)
 
 
 def _world_arguments(parser: argparse.ArgumentParser) -> None:

@@ -1,4 +1,5 @@
-"""``uavpatrol simulate-serve``: the simulator as its own process, flown over real protocols."""
+"""``uavpatrol simulate serve`` (formerly ``simulate-serve``): the simulator as its own process,
+flown over real protocols."""
 
 from __future__ import annotations
 
@@ -7,9 +8,10 @@ import signal
 from uavpatrol.errors import UserError
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser(
-        "simulate-serve", help="run the simulator as a drone: sim protocol, MAVLink, DJI app, MJPEG video",
+def register_serve(commands) -> None:
+    """The ``serve`` command of the ``simulate`` group (:mod:`uavpatrol.cli.simulate`)."""
+    p = commands.add_parser(
+        "serve", help="run the simulator as a drone: sim protocol, MAVLink, DJI app, MJPEG video",
         description="Serve one simulated drone until Ctrl-C. Fly it with `uavpatrol fly --link sim`, "
                     "`--link mavlink:udp://127.0.0.1:14540 --video http://127.0.0.1:8554/video.mjpg`, or "
                     "`--link djiapp:127.0.0.1:6665 --video ...`.")

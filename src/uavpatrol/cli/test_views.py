@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from uavpatrol.cli.common import add_quiet, default_model
+
 
 def register(subparsers) -> None:
     views = subparsers.add_parser(
@@ -27,7 +29,7 @@ def register(subparsers) -> None:
                             "1 for --worlds)")
     views.add_argument("--seed", type=int, default=0,
                        help="seed of the walks and camera draws; world k of the list uses SEED + k (default 0)")
-    views.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_quiet(views)
     views.set_defaults(handler=run_views)
 
     recall = subparsers.add_parser(
@@ -37,12 +39,12 @@ def register(subparsers) -> None:
                     "the view has a candidate within 15 deg at the controller's threshold.",
     )
     recall.add_argument("--data", nargs="+", required=True, metavar="FOLDER", help="folders of `test-views`")
-    recall.add_argument("--models", nargs="+", required=True, metavar="RUN_OR_FILE",
-                        help="RUN folders, .pt checkpoints or .onnx exports")
+    recall.add_argument("--models", nargs="+", default=None, metavar="RUN_OR_FILE",
+                        help="RUN folders, .pt checkpoints or .onnx exports (default: the shipped model)")
     recall.add_argument("--threshold", type=float, default=None,
                         help="candidate threshold (default: the controller's, 0.3)")
     recall.add_argument("--out", type=Path, default=None, metavar="JSON", help="also write the report here")
-    recall.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_quiet(recall)
     recall.set_defaults(handler=run_recall)
 
 
@@ -65,7 +67,7 @@ def run_views(args: argparse.Namespace) -> int:
     for index, (name, make, effects) in enumerate(worlds):
         config = ViewsConfig(walks=args.walks, views_per_walk=args.views_per_walk, junction_share=share,
                              camera_effects=effects, seed=args.seed + index)
-        count = write_views(make(), config, args.out / name, progress=not args.no_progress)
+        count = write_views(make(), config, args.out / name, progress=not args.quiet)
         print(f"{args.out / name}: {count} views")
         total += count
     print(f"{total} views; evaluate them with `uavpatrol evaluate --data {args.out}/*/ --models ...` "
@@ -77,7 +79,8 @@ def run_recall(args: argparse.Namespace) -> int:
     from uavpatrol.evaluation.branch_runner import branch_recall_report, recall_lines
     from uavpatrol.fileio import atomic_write_json
 
-    report = branch_recall_report(args.data, args.models, args.threshold, progress=not args.no_progress)
+    report = branch_recall_report(args.data, args.models or [default_model()], args.threshold,
+                                  progress=not args.quiet)
     print("\n".join(recall_lines(report)))
     if args.out is not None:
         atomic_write_json(args.out, report)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from uavpatrol.cli.common import add_quiet
 from uavpatrol.errors import UserError
 
 EPILOG = """\
@@ -38,18 +39,21 @@ def register(subparsers) -> None:
                    help="validation folders (default: split --data by recording)")
     p.add_argument("--val-fraction", type=float, default=0.2,
                    help="share of frames (whole recordings) held out for validation (default 0.2)")
-    p.add_argument("--model", default="uavpatrolnet", choices=["uavpatrolnet", "dronet", "trailnet", "resnet6"])
+    p.add_argument("--model", default="uavpatrolnet", choices=["uavpatrolnet", "dronet", "trailnet", "resnet6"],
+                   help="network to train (default uavpatrolnet)")
     p.add_argument("--model-arg", action="append", type=parse_model_arg, default=[], metavar="KEY=VALUE",
                    help="a build argument of the model (see its Config class), repeatable")
     p.add_argument("--out", required=True, metavar="RUN", help="run folder (resumed if it holds last.pt)")
     p.add_argument("--epochs", type=int, default=250, help="epochs (default 250, the authors')")
     p.add_argument("--batch-size", type=int, default=5, help="batch size per process (default 5, the authors')")
     p.add_argument("--lr", type=float, default=1e-4, help="Nadam learning rate (default 1e-4)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
+    p.add_argument("--seed", type=int, default=0, help="seed of the split, initialisation and augmentation (default 0)")
+    p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"],
+                   help="PyTorch device (default auto: cuda if available)")
     p.add_argument("--threads", type=int, default=None, help="CPU threads for PyTorch (default: its own)")
-    p.add_argument("--direction-weight", type=float, default=1.0)
-    p.add_argument("--translation-weight", type=float, default=1.0)
+    p.add_argument("--direction-weight", type=float, default=1.0, help="weight of the direction loss (default 1)")
+    p.add_argument("--translation-weight", type=float, default=1.0,
+                   help="weight of the translation loss (default 1)")
     p.add_argument("--no-augment", action="store_true", help="train on the views as they are")
     p.add_argument("--max-rotation", type=float, default=12.0, metavar="DEG",
                    help="rotation augmentation range +-DEG, as if the drone had yawed (default 12; 0 = off)")
@@ -58,7 +62,7 @@ def register(subparsers) -> None:
                         "near-duplicates; default 1)")
     p.add_argument("--init", metavar="RUN_OR_PT",
                    help="start from these weights (fine-tuning); without --model-arg the checkpoint's are used")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_quiet(p)
     p.add_argument("--balance", type=float, default=0.0, metavar="S",
                    help="direction balancing in [0, 1]: draw rare large |direction| labels (turns) more "
                         "often (default 0: uniform)")
@@ -92,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
         freeze_batchnorm=args.freeze_batchnorm, allow_unfinished=args.allow_unfinished,
         val_data=tuple(args.val_data), val_fraction=args.val_fraction, epochs=args.epochs,
         batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device, threads=args.threads,
-        progress=not args.no_progress, loss=loss, augment=augment,
+        progress=not args.quiet, loss=loss, augment=augment,
     )
     summary = train(config)
     print(f"run {summary['run']}: best loss {summary['best_val_loss']:.4f} at epoch {summary['best_epoch']}")
