@@ -7,9 +7,11 @@ import pytest
 
 from uavpatrol.geometry.camera import CameraIntrinsics, CameraPose, image_from_ground
 from uavpatrol.sim.ground import footprint_m
-from uavpatrol.sim.looks import LUMINANCE_BGR, Look, LookConfig, colour_matrix, shadow_rectangles_m, vignette_gain
+from uavpatrol.sim.looks import (
+    LUMINANCE_BGR, Look, LookConfig, _Polygons, colour_matrix, road_quads_m, shadow_rectangles_m, vignette_gain,
+)
 
-PLAIN = dict(greyscale_chance=0.0, saturation=(1.0, 1.0), white_balance_sigma=0.0, shadow_chance=0.0,
+PLAIN = dict(greyscale_chance=0.0, saturation=(1.0, 1.0), white_balance_sigma=0.0, shadow_chance=0.0, surface_chance=0.0,
              haze_chance=0.0, vignetting=(0.0, 0.0))
 CAMERA = CameraIntrinsics.from_hfov(320, 180, 70.0)
 
@@ -53,7 +55,7 @@ def test_shadows_darken_the_ground_they_lie_on_and_nothing_else():
     look = Look(config, np.random.default_rng(0), 320, 180, (0.0, 0.0))
     # a band 10 m wide under the nadir, north-south: across the frame of a camera facing east
     look.shadows_m = np.array([[[-5.0, -60.0], [5.0, -60.0], [5.0, 60.0], [-5.0, 60.0]]])
-    look._shadow_centres, look._shadow_reach = look.shadows_m.mean(axis=1), 121.0
+    look._shadows = _Polygons(look.shadows_m, 1.0)
     frame = np.full((180, 320, 3), 200, np.uint8)
     _, h, footprint = frame_and_geometry()
     out = look.apply(frame, h, footprint)
@@ -94,3 +96,43 @@ def test_a_look_changes_the_pixels_of_footage_and_not_its_truth():
     assert not np.array_equal(a[0][0], b[0][0])
     frame = b[0][0].astype(int)
     assert np.abs(frame[..., 0] - frame[..., 2]).max() <= 40  # grey scene; the camera's colour cast comes after
+
+
+def north_south_road():
+    """One road 10 m wide under the nadir, north-south (across the frame of a camera facing east)."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(roads=[SimpleNamespace(points_m=np.array([[0.0, -60.0], [0.0, 60.0]]), width_m=10.0)])
+
+
+def test_road_quads_cover_each_segment_with_its_width_and_half_of_it_beyond_the_ends():
+    quads = road_quads_m(north_south_road())
+    np.testing.assert_allclose(quads, [[[5.0, -65.0], [5.0, 65.0], [-5.0, 65.0], [-5.0, -65.0]]])
+
+
+@pytest.mark.parametrize("surface, on_road, off_road", [
+    ("concrete", 0.3 * 200 + 0.7 * 168, 200),  # blue channel: 30 % of the texture, 70 % of concrete
+    ("snow", 0.4 * 200 + 0.6 * 178, 0.2 * 200 + 0.8 * 236),  # the ground under snow as well
+])
+def test_a_surface_repaints_the_road_and_only_snow_the_ground(surface, on_road, off_road):
+    config = LookConfig(**{**PLAIN, "surface_chance": 1.0, "surfaces": (surface,)})
+    look = Look(config, np.random.default_rng(0), 320, 180, (0.0, 0.0), north_south_road())
+    assert look.surface == surface
+    frame = np.full((180, 320, 3), 200, np.uint8)
+    _, h, footprint = frame_and_geometry()
+    out = look.apply(frame, h, footprint).astype(float)
+    assert abs(out[90, 160, 0] - on_road) <= 1.0 and abs(out[90, 10, 0] - on_road) <= 1.0
+    assert abs(out[10, 160, 0] - off_road) <= 1.0 and abs(out[170, 160, 0] - off_road) <= 1.0
+    assert Look(config, np.random.default_rng(0), 320, 180, (0.0, 0.0)).surface is None  # no roads: no paint
+
+
+def test_surfaces_are_known_and_cameras_drawn_in_their_ranges():
+    from uavpatrol.sim.looks import CameraRanges
+
+    with pytest.raises(ValueError, match="surfaces"):
+        LookConfig(surfaces=("lava",))
+    draws = [CameraRanges().for_seed(s) for s in range(50)]
+    assert draws == [CameraRanges().for_seed(s) for s in range(50)]
+    for altitude, pitch, hfov in draws:
+        assert 30 <= altitude <= 120 and 0 <= pitch <= 30 and 55 <= hfov <= 90 and altitude == round(altitude)
+    assert max(d[0] for d in draws) - min(d[0] for d in draws) > 60

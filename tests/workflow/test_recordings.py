@@ -22,6 +22,8 @@ def test_spec_names_and_validation():
     assert RecordingSpec("7", 3, junctions=True, straight_on=True).name == "w0007-s003-a60-p0-j-s"
     assert RecordingSpec("7", 3, 600, side_paths=True).name == "w0007-s003-a60-p0-f"
     assert RecordingSpec("7", 3, 600, bends=True, min_motion_px_at_1920=91).name == "w0007-s003-a60-p0-b-m91"
+    assert RecordingSpec("7", 3, 600, 84.0, 5.0, junctions=True, hfov_deg=62.0, look=True).name == \
+        "w0007-s003-a84-p5-j-h62-L"
     with pytest.raises(UserError, match="minimum motion"):
         RecordingSpec("7", 3, min_motion_px_at_1920=0)
     with pytest.raises(UserError, match="only one"):
@@ -43,6 +45,7 @@ def test_a_recording_is_filmed_labeled_measured_and_then_skipped(tmp_path):
     assert metrics["within_5_deg"] >= 0.95
     assert (tmp_path / spec.name / "observation" / "truth.csv").is_file()
     assert not (tmp_path / spec.name / "observation" / "video.mp4").exists()
+    assert (labeled / "branches.csv").read_text().startswith("frame,junction_m,junction_degree,branches\n")
     assert is_finished(tmp_path, spec)
     assert build_recordings([spec], tmp_path, workers=1, progress=False) == [labeled]
     assert record(spec, tmp_path)["status"] == "already finished"
@@ -73,6 +76,11 @@ def test_held_out_worlds_need_the_flag(tmp_path, capsys):
     assert main(["dataset", "build", "--worlds", "1000-1001", "--out", str(tmp_path / "t")]) == 2
     assert "held out" in capsys.readouterr().err
     assert not (tmp_path / "t").exists()
+
+
+def test_a_look_draws_the_camera_so_altitudes_are_refused(tmp_path, capsys):
+    assert main(["dataset", "build", "--worlds", "5", "--look", "--altitudes", "50", "--out", str(tmp_path / "t")]) == 2
+    assert "--look draws" in capsys.readouterr().err
 
 
 def test_a_recording_without_labels_is_named_and_the_way_out_given():

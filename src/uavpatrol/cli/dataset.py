@@ -22,6 +22,11 @@ def register(subparsers) -> None:
     build.add_argument("--altitudes", default="60", help="comma-separated altitudes [m], used in turn")
     build.add_argument("--pitches", default="0", help="comma-separated camera pitches [deg], used in turn")
     build.add_argument("--no-photometric", action="store_true", help="no exposure/blur/noise effects")
+    build.add_argument("--look", action="store_true",
+                       help="domain randomisation: each recording draws its road surface (asphalt of four ages, "
+                            "concrete, gravel, dirt, wet, snow), colour or grey, shadows, haze, vignetting, "
+                            "altitude 30-120 m, pitch 0-30 deg and field of view 55-90 deg from its seed "
+                            "(instead of --altitudes and --pitches)")
     build.add_argument("--keep-video", action="store_true", help="keep the observation videos")
     build.add_argument("--junctions", action="store_true",
                        help="start each walk 10-30 m before a junction, so that every recording crosses one")
@@ -64,10 +69,18 @@ def run_build(args) -> int:
                         "test set from them (never train on it), or use seeds 0-999")
     if held_out and len(held_out) != len(worlds):
         raise UserError("mixing held-out (>= 1000) and training (0-999) world seeds in one build; build them apart")
+    if args.look and (args.altitudes, args.pitches) != ("60", "0"):
+        raise UserError("--look draws each recording's altitude and pitch; leave out --altitudes and --pitches")
     altitudes = itertools.cycle(_floats(args.altitudes, "altitudes"))
     pitches = itertools.cycle(_floats(args.pitches, "pitches"))
-    specs = [RecordingSpec(str(w), args.seed + i, args.frames, next(altitudes), next(pitches),
-                           not args.no_photometric, args.keep_video, junctions=args.junctions,
+    cameras = [(next(altitudes), next(pitches), 70.0) for _ in worlds]
+    if args.look:
+        from uavpatrol.sim.looks import CameraRanges
+
+        cameras = [CameraRanges().for_seed(args.seed + i) for i in range(len(worlds))]
+    specs = [RecordingSpec(str(w), args.seed + i, args.frames, *cameras[i][:2],
+                           not args.no_photometric, args.keep_video, hfov_deg=cameras[i][2], look=args.look,
+                           junctions=args.junctions,
                            bends=args.bends, straight_on=args.straight_on, side_paths=args.side_paths,
                            loose_tracking=args.loose_tracking, min_motion_px_at_1920=args.min_motion)
              for i, w in enumerate(worlds)]

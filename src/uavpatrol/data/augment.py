@@ -21,6 +21,9 @@ Geometry (conventions of geometry.conventions; W = 400, H = 100 view pixels):
   drone in flight often does: a model trained without rotation read a path at 30 deg
   as "straight" on validation recordings.)
 * Photometric: per-channel gain (colour), contrast about mid-grey, brightness offset.
+
+Branch targets (:mod:`uavpatrol.data.branch_targets`) follow the direction: negated by a
+flip, turned by a rotation (a branch turned beyond +-1 leaves the targets: NaN).
 """
 
 from __future__ import annotations
@@ -117,13 +120,26 @@ def photometric(view: np.ndarray, gains: np.ndarray, contrast: float, brightness
 def augment(view: np.ndarray, direction: float, translation: float, rng: np.random.Generator,
             config: AugmentConfig) -> tuple[np.ndarray, float, float]:
     """One random augmentation of a (100, 400, 3) uint8 view and its labels."""
+    view, direction, translation, _ = augment_with_branches(view, direction, translation, None, rng, config)
+    return view, direction, translation
+
+
+def augment_with_branches(view: np.ndarray, direction: float, translation: float, branches: np.ndarray | None,
+                          rng: np.random.Generator,
+                          config: AugmentConfig) -> tuple[np.ndarray, float, float, np.ndarray | None]:
+    """:func:`augment` (the same draws) that also moves the branch targets ``branches`` (K,) (NaN = none)."""
     if not config.enabled:
-        return view, direction, translation
+        return view, direction, translation, branches
     if rng.random() < config.flip_probability:
         view, direction, translation = flip(view, direction, translation)
+        branches = None if branches is None else -branches
     if config.max_rotation_deg > 0:
         angle = np.radians(rng.uniform(-config.max_rotation_deg, config.max_rotation_deg))
+        turned = np.isfinite(direction) and abs(direction + angle / (np.pi / 2)) <= MAX_ROTATED_DIRECTION
         view, direction, translation = rotate(view, direction, translation, angle)
+        if turned and branches is not None:
+            branches = branches + np.float32(angle / (np.pi / 2))
+            branches = np.where(np.abs(branches) <= 1.0, branches, np.nan).astype(np.float32)
     scale = rng.uniform(1.0, config.max_scale)
     shift = rng.uniform(-config.max_shift_px, config.max_shift_px)
     if scale != 1.0 or shift != 0.0:
@@ -131,4 +147,4 @@ def augment(view: np.ndarray, direction: float, translation: float, rng: np.rand
     gains = 1.0 + rng.uniform(-config.max_channel_gain, config.max_channel_gain, size=3)
     contrast = 1.0 + rng.uniform(-config.max_contrast, config.max_contrast)
     brightness = rng.uniform(-config.max_brightness, config.max_brightness)
-    return photometric(view, gains, contrast, brightness), direction, translation
+    return photometric(view, gains, contrast, brightness), direction, translation, branches

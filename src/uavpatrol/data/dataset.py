@@ -9,6 +9,8 @@ and quality columns that are ignored. Labels follow geometry.conventions.
 A folder whose ``meta.json`` says its labelling did not run to the end (``status``
 ``interrupted`` or ``failed``) is refused unless asked for (``allow_unfinished``); frames
 listed in ``DIR/rejected.csv`` (column ``frame``, written by ``uavpatrol review``) are left out.
+A folder of simulator footage may carry ``DIR/branches.csv``, the directions of every branch
+at a junction ahead (:mod:`uavpatrol.data.branch_targets`), extra targets for the mixture.
 
 Every view is read once, passed through :func:`uavpatrol.data.preprocess.resize_view`
 and kept as uint8 (100, 400, 3): ~120 kB a frame, so ten thousand frames take 1.2 GB.
@@ -25,6 +27,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from uavpatrol.data.branch_targets import MAX_BRANCHES, parse_branches, read_branches
 from uavpatrol.data.preprocess import resize_view
 from uavpatrol.errors import UserError
 
@@ -51,6 +54,12 @@ class Recording:
     """(N,) float32 in [-1, 1]; NaN where the frame has no translation label."""
     road_width_frac: np.ndarray
     """(N,) float32 road width / view width; NaN where unknown."""
+    branches: np.ndarray | None = None
+    """(N, MAX_BRANCHES) float32 branch directions of the junction ahead, NaN-padded; None: no branch targets."""
+
+    def __post_init__(self):
+        if self.branches is None:
+            self.branches = np.full((len(self.frames), MAX_BRANCHES), np.nan, np.float32)
 
     def __len__(self) -> int:
         return len(self.frames)
@@ -148,8 +157,20 @@ def load_recording(folder, frame_step: int = 1, allow_unfinished: bool = False) 
     return Recording(
         name=str(folder), frames=np.asarray(frames), views=np.stack(views),
         direction=np.asarray(direction, np.float32), translation=np.asarray(translation, np.float32),
-        road_width_frac=np.asarray(width, np.float32),
+        road_width_frac=np.asarray(width, np.float32), branches=_branches(folder, rows, frames, labels),
     )
+
+
+def _branches(folder: Path, rows: list[dict], frames: list[int], labels: Path) -> np.ndarray:
+    """Branch targets: the ``branches`` column of labels.csv (folders of ``uavpatrol test-views``), else
+    ``branches.csv`` beside it (``uavpatrol dataset build``), else none."""
+    if "branches" not in rows[0]:
+        return read_branches(folder, frames)
+    try:
+        return np.stack([parse_branches(row["branches"]) for row in rows])
+    except ValueError:
+        raise UserError(f"{labels}: a branches cell is not space-separated directions in [-1, 1]; fix it or "
+                        "rebuild the folder") from None
 
 
 class EmptyRecording(UserError):

@@ -175,7 +175,7 @@ def walk_views(world, config: ViewsConfig, walk: int) -> list[tuple[np.ndarray, 
     effects = (Photometric(PhotometricConfig(), camera_rng, config.width_px, config.height_px)
                if config.camera_effects else None)
     look = None if config.look is None else Look(config.look, look_rng, config.width_px, config.height_px,
-                                                  navigator.state.position_m)
+                                                  navigator.state.position_m, world.roads)
     half_width_m = altitude / math.cos(pitch) * math.tan(math.radians(hfov) / 2)
     steps = max(1, round(config.view_every_s / config.walk_step_s))
     out = []

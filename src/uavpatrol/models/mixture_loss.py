@@ -8,6 +8,14 @@ For a label d and components (phi_k = softmax(logits)_k, mu_k, sigma):
 Samples without a direction label (mask false; their label may be NaN) contribute
 nothing, not even a gradient: their label is replaced before any arithmetic and their
 term is multiplied by an exact zero. (The authors' loss was not masked: a bug.)
+
+A sample may carry several targets (every branch at a junction ahead, besides the walker's
+label): :func:`masked_set_nll` gives it the mean NLL of its targets,
+
+    nll_set = (1 / K) sum_j nll(d_j)
+
+whose minimum over the weights, for well-separated targets, puts 1/K of the weight on a
+component at each one: every branch gets a component. With one target it is ``nll``.
 """
 
 from __future__ import annotations
@@ -34,3 +42,21 @@ def masked_mixture_nll(logits: torch.Tensor, means: torch.Tensor, target: torch.
     per_sample = mixture_nll(logits, means, safe_target, sigma)
     weight = mask.to(per_sample.dtype)
     return (per_sample * weight).sum(), weight.sum()
+
+
+def masked_set_nll(logits: torch.Tensor, means: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor,
+                   sigma: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """(sum over samples of the mean NLL of their masked-in targets, the number of samples with one) — scalars.
+
+    ``targets`` (B, K), ``mask`` (B, K) bool: True where the target is given (others may be NaN and
+    get no gradient). A sample without any target contributes nothing.
+    """
+    safe = torch.where(mask, targets, torch.zeros_like(targets))
+    log_phi = torch.log_softmax(logits, dim=1)[:, None, :]
+    z = (safe[:, :, None] - means[:, None, :]) / sigma
+    nll = -torch.logsumexp(log_phi - 0.5 * z * z, dim=2) + math.log(sigma * math.sqrt(2 * math.pi))
+    weight = mask.to(nll.dtype)
+    per_target = weight.sum(dim=1)
+    per_sample = (nll * weight).sum(dim=1) / per_target.clamp(min=1)
+    has = (per_target > 0).to(nll.dtype)
+    return (per_sample * has).sum(), has.sum()

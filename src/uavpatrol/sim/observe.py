@@ -154,7 +154,7 @@ def footage(world, config: ObservationConfig) -> Iterator[tuple[np.ndarray, Fram
         return pose
 
     look = None if config.look is None else Look(config.look, look_rng, intrinsics.width_px, intrinsics.height_px,
-                                                  navigator.state.position_m)
+                                                  navigator.state.position_m, world.roads)
     pose, walker = drone.pose, navigator.state
     for index in range(config.frames):
         if index + 1 < config.frames:

@@ -6,13 +6,15 @@ noise and patterns whose periods divide ``PERIOD_PX``), so a tile anywhere in th
 world takes its texture from global pixel coordinates modulo the period. Coarser
 levels are exact 2x2 box averages of the finer one. Textures depend on nothing but
 the material name: every world shares them; what makes places differ is drawn on top
-(:mod:`uavpatrol.sim.tiles`). Pure numpy + cv2 (no I/O).
+(:mod:`uavpatrol.sim.tiles`). :data:`SURFACE_LOOKS` are the road surfaces a recording's
+look may repaint its roads with (:mod:`uavpatrol.sim.looks`). Pure numpy + cv2 (no I/O).
 """
 
 from __future__ import annotations
 
 import functools
 import zlib
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -41,6 +43,37 @@ MATERIALS = {
     "roof_flat": ((128, 132, 134), 14.0, 8.0, 5.0),
     "kerb": ((196, 198, 200), 6.0, 3.0, 2.0),
 }
+
+
+@dataclass(frozen=True)
+class SurfaceLook:
+    """How a recording's look repaints the road surface (and, for snow, the ground around it).
+
+    A road pixel becomes ``(1 - share) * pixel + share * colour_bgr``: the colour of the
+    material with ``1 - share`` of the rendered texture's contrast left; off the road,
+    ``ground_share`` of the pixel goes to ``ground_bgr`` the same way (0: untouched).
+    """
+
+    colour_bgr: tuple[float, float, float]
+    share: float
+    ground_bgr: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ground_share: float = 0.0
+
+
+SURFACE_LOOKS = {
+    "asphalt_new": SurfaceLook((44.0, 45.0, 47.0), 0.7),
+    "asphalt": SurfaceLook(MATERIALS["asphalt"][0], 0.5),
+    "asphalt_old": SurfaceLook(MATERIALS["asphalt_old"][0], 0.6),
+    "asphalt_faded": SurfaceLook((130.0, 132.0, 133.0), 0.65),
+    "concrete": SurfaceLook(MATERIALS["concrete"][0], 0.7),
+    "gravel": SurfaceLook(MATERIALS["gravel"][0], 0.6),
+    "dirt": SurfaceLook(MATERIALS["dirt"][0], 0.7),
+    "wet": SurfaceLook((36.0, 38.0, 40.0), 0.6),
+    "snow": SurfaceLook((178.0, 182.0, 186.0), 0.6, (236.0, 240.0, 242.0), 0.8),
+}
+"""Road surfaces of the domain randomisation (:mod:`uavpatrol.sim.looks`): asphalt of four ages
+(new and black, the tiles' own, old, faded grey), concrete, gravel, dirt, wet asphalt, and a
+ploughed road through snow."""
 
 
 def _periodic_noise(rng: np.random.Generator, size: int, wavelength_px: float) -> np.ndarray:

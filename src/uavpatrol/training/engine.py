@@ -65,7 +65,7 @@ def train_one_epoch(model: nn.Module, loss_fn, optimizer: torch.optim.Optimizer,
     for batch in batches:
         batch = batch.to(device)
         terms = loss_fn(model(batch.views), batch.direction, batch.has_direction, batch.translation,
-                        batch.has_translation)
+                        batch.has_translation, batch.branches, batch.has_branch)
         optimizer.zero_grad(set_to_none=True)
         terms.loss.backward()
         optimizer.step()
@@ -83,6 +83,6 @@ def evaluate(model: nn.Module, loss_fn, batches: Iterable[Batch], device: torch.
     for batch in batches:
         batch = batch.to(device)
         totals.add(loss_fn(model(batch.views), batch.direction, batch.has_direction, batch.translation,
-                        batch.has_translation),
+                           batch.has_translation, batch.branches, batch.has_branch),
                    len(batch.views))
     return totals

@@ -5,7 +5,10 @@ the sum over the batch and the number of samples it covers, so that epoch and
 validation means (and their all-reduce across DDP ranks) are exact.
 
 * :class:`MixtureLoss` (UAVPatrolNet, DroNet, resnet6): mixture NLL with the model's fixed
-  sigma, masked to samples with a direction label, + MSE on translation when the model
+  sigma, masked to samples with a direction label; a sample with branch targets (simulator
+  footage before a junction, :mod:`uavpatrol.data.branch_targets`) takes the mean NLL of its
+  label and its branches, the label left out where a branch lies within 15 deg of it (the same
+  road, its exact direction from the world's geometry), + MSE on translation when the model
   has a translation output, masked to samples with a translation label; weights 1:1 by
   default (the authors').
 * :class:`TrailNetLoss`: per head, cross-entropy on binned labels, minus an entropy bonus,
@@ -19,7 +22,10 @@ from dataclasses import dataclass
 import torch
 import torch.nn.functional as F
 
-from uavpatrol.models.mixture_loss import masked_mixture_nll
+from uavpatrol.models.mixture_loss import masked_mixture_nll, masked_set_nll
+
+SAME_BRANCH = 1.0 / 6.0
+"""A label within this normalised direction (15 deg) of a branch target is that branch's road."""
 
 
 @dataclass(frozen=True)
@@ -64,10 +70,19 @@ class MixtureLoss:
         self.weights = {"direction": config.direction_weight, "translation": config.translation_weight}
 
     def __call__(self, outputs: dict, direction: torch.Tensor, has_direction: torch.Tensor,
-                 translation: torch.Tensor, has_translation: torch.Tensor | None = None) -> LossTerms:
-        """``outputs`` raw model outputs; labels (B,) float, ``has_*`` (B,) bool masks."""
-        d_sum, d_count = masked_mixture_nll(outputs["mixture_logits"], outputs["mixture_means"], direction,
-                                            has_direction, self.sigma)
+                 translation: torch.Tensor, has_translation: torch.Tensor | None = None,
+                 branches: torch.Tensor | None = None, has_branch: torch.Tensor | None = None) -> LossTerms:
+        """``outputs`` raw model outputs; labels (B,) float, ``has_*`` (B,) bool masks; ``branches`` (B, K)
+        branch targets where ``has_branch`` (B, K) (none given: the single-label loss)."""
+        logits, means = outputs["mixture_logits"], outputs["mixture_means"]
+        if branches is None or not bool(has_branch.any()):
+            d_sum, d_count = masked_mixture_nll(logits, means, direction, has_direction, self.sigma)
+        else:
+            safe = torch.where(has_branch, branches, torch.zeros_like(branches))
+            same_road = (has_branch & ((safe - direction[:, None]).abs() < SAME_BRANCH)).any(dim=1)
+            targets = torch.cat([direction[:, None], safe], dim=1)
+            mask = torch.cat([(has_direction & ~same_road)[:, None], has_branch], dim=1)
+            d_sum, d_count = masked_set_nll(logits, means, targets, mask, self.sigma)
         sums, counts = {"direction": d_sum}, {"direction": d_count}
         if "translation" in outputs:
             mask = translation_mask(translation, has_translation)
@@ -103,7 +118,9 @@ class TrailNetLoss:
         self.weights = {"direction": config.direction_weight, "translation": config.translation_weight}
 
     def __call__(self, outputs: dict, direction: torch.Tensor, has_direction: torch.Tensor,
-                 translation: torch.Tensor, has_translation: torch.Tensor | None = None) -> LossTerms:
+                 translation: torch.Tensor, has_translation: torch.Tensor | None = None,
+                 branches: torch.Tensor | None = None, has_branch: torch.Tensor | None = None) -> LossTerms:
+        """As :class:`MixtureLoss`; branch targets are not used (a 3-way classifier has no modes to give them)."""
         safe_direction = torch.where(has_direction, direction, torch.zeros_like(direction))
         d = trailnet_head_loss(outputs["direction_logits"], bin_labels(safe_direction, self.direction_bin),
                                self.entropy_weight, self.opposite_weight)

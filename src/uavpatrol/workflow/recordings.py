@@ -4,7 +4,8 @@ One *recording* is one simulated observation flight (``uavpatrol simulate observ
 its auto-labeled dataset (``uavpatrol label``), laid out as::
 
     ROOT/NAME/observation/   video.mp4, truth.csv, meta.json
-    ROOT/NAME/labeled/       labels.csv, images/, skipped.csv, meta.json, metrics.json
+    ROOT/NAME/labeled/       labels.csv, images/, skipped.csv, meta.json, metrics.json,
+                             branches.csv (the branches of junctions ahead, from the world's geometry)
 
 The labels come from the auto-labeler, never from the simulator's truth; truth is used
 only to measure the labels (``metrics.json``). Each stage's folder is written
@@ -62,6 +63,10 @@ class RecordingSpec:
     shallow angle, and take the path (``lead_into="side-path"``, :func:`uavpatrol.sim.navigator.side_path_branch`)."""
     loose_tracking: bool = False
     """Film with :data:`uavpatrol.sim.tracking_drone.LOOSE_TRACKING` (the navigator off-centre)."""
+    hfov_deg: float = 70.0
+    """The camera's horizontal field of view [deg]."""
+    look: bool = False
+    """Domain randomisation of the recording's look (:class:`uavpatrol.sim.looks.LookConfig`)."""
     min_motion_px_at_1920: float = MIN_MOTION_PX_AT_REFERENCE
     """The labeler's minimum walker motion of a pair [px at 1920 px width]
     (:class:`uavpatrol.labeling.pipeline.LabelConfig`; 20, the paper's, ~0.9 m at 60 m).
@@ -85,7 +90,8 @@ class RecordingSpec:
         world = Path(self.world).stem if not str(self.world).isdigit() else f"w{int(self.world):04d}"
         return (f"{world}-s{self.seed:03d}-a{self.altitude_m:g}-p{self.pitch_deg:g}" + ("-j" if self.junctions else "")
                 + ("-b" if self.bends else "") + ("-f" if self.side_paths else "") + ("-s" if self.straight_on else "")
-                + ("-l" if self.loose_tracking else "")
+                + ("-l" if self.loose_tracking else "") + (f"-h{self.hfov_deg:g}" if self.hfov_deg != 70.0 else "")
+                + ("-L" if self.look else "")
                 + (f"-m{self.min_motion_px_at_1920:g}" if self.min_motion_px_at_1920 != MIN_MOTION_PX_AT_REFERENCE else ""))
 
 
@@ -117,9 +123,11 @@ def is_finished(root, spec: RecordingSpec) -> bool:
 
 def record(spec: RecordingSpec, root) -> dict:
     """Film and label one recording under ``root`` (skipped if already finished)."""
+    from uavpatrol.data.branch_targets import write_branches
     from uavpatrol.labeling.pipeline import LabelConfig, label_video
     from uavpatrol.labeling.report import write_report
     from uavpatrol.labeling.truth import first_box, road_widths
+    from uavpatrol.sim.looks import LookConfig
     from uavpatrol.sim.navigator import NavigatorConfig
     from uavpatrol.sim.observe import ObservationConfig, write_observation
     from uavpatrol.sim.photometric import PhotometricConfig
@@ -140,7 +148,8 @@ def record(spec: RecordingSpec, root) -> dict:
                                   **(LOOSE_TRACKING if spec.loose_tracking else {})),
             photometric=replace(PhotometricConfig(), enabled=spec.photometric),
             navigator=NavigatorConfig(straight_on=1.0 if spec.straight_on else 0.0),
-            encoder_threads=1, junction_lead_m=lead_m, lead_into=lead_into,
+            encoder_threads=1, junction_lead_m=lead_m, lead_into=lead_into, hfov_deg=spec.hfov_deg,
+            look=LookConfig() if spec.look else None,
         )
         write_observation(world, config, observation, progress=False)
     truth = observation / "truth.csv"
@@ -150,6 +159,7 @@ def record(spec: RecordingSpec, root) -> dict:
                         f"delete {folder} and build again")
     summary = label_video(video, first_box(truth), labeled,
                           LabelConfig(min_motion_px_at_1920=spec.min_motion_px_at_1920), road_widths(truth))
+    write_branches(labeled, observation, load_world(spec.world).roads)
     metrics, _, _ = write_report(labeled, truth, None, None)
     if not spec.keep_video:
         video.unlink()
