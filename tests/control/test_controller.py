@@ -424,3 +424,56 @@ def test_another_instruction_ends_the_hold():
     zoned.handle(Instruction(yaw_rad=math.pi / 2, point_m=(55.0, 20.0)))
     out = step_with(zoned, TWO_NEAR, yaw=-0.2, position=(30.0, 20.0), t=4.0)
     assert out.instruction_id == 2 and out.chosen.direction == pytest.approx(nearer_east)
+
+
+LEFT_25 = Mixture(np.array([1.0, 0.0, 0.0]), np.array([25 / 90, -0.9, 0.9]))  # a road 25 deg left
+# The instructed branch: east from the junction (1, 20) for 30 m, then north-east.
+BENDING = ((1.0, 20.0), (31.0, 20.0), (31.0 + 50 / math.sqrt(2), 20.0 + 50 / math.sqrt(2)))
+
+
+def test_a_held_turn_follows_its_branch_as_it_bends():
+    """At (25, 20), 24 m along the branch, the held heading is the 15 m chord's from there to
+    9 m up the north-east leg: atan2(9/sqrt2, 6 + 9/sqrt2) = 27.2 deg left of east. A road
+    25 deg left is within 10 deg of it and is flown; held on the junction's heading (east,
+    no path) it was clipped at 10 deg and the drone left the bending road."""
+    config = ControllerConfig(turn_hold_s=6.0)
+    path = Instruction(yaw_rad=0.0, point_m=(1.0, 20.0), path_m=BENDING)
+    held = turned_east(config, path)
+    chord = math.atan2(9 / math.sqrt(2), 6 + 9 / math.sqrt(2))
+    assert math.degrees(chord) == pytest.approx(27.24, abs=0.01)
+    out = step_with(held, LEFT_25, yaw=0.0, position=(25.0, 20.0), t=4.0)
+    assert out.chosen.direction == pytest.approx(candidates(LEFT_25, 0.3)[0].direction)
+    # facing along the chord, the same road 25 deg left of it: steered at most 10 deg from the chord
+    out = step_with(held, LEFT_25, yaw=chord, position=(25.0, 20.0), t=4.1)
+    assert out.chosen.direction == pytest.approx(math.radians(10) / (math.pi / 2))
+    straight = turned_east(config)
+    assert step_with(straight, LEFT_25, yaw=0.0, position=(25.0, 20.0), t=4.0).chosen.direction == (
+        pytest.approx(math.radians(10) / (math.pi / 2)))
+
+
+def test_a_held_turn_flies_back_onto_its_bending_branch():
+    """2 m left of the north-east leg (10 m up it), facing along it: 0.3 m/s per m x 2 m to
+    the right; the junction's straight line (y = 20, 8.5 m south: 6 m along the drone's right
+    axis) would have asked for 1.8 m/s."""
+    fast = dict(max_lateral_accel_mps2=50.0, max_yaw_accel_rps2=50.0, max_forward_accel_mps2=50.0)
+    config = ControllerConfig(turn_hold_s=6.0, turn_hold_line_gain_mps_per_m=0.3, **fast)
+    held = turned_east(config, Instruction(yaw_rad=0.0, point_m=(1.0, 20.0), path_m=BENDING))
+    s = 1 / math.sqrt(2)
+    beside = (31.0 + 10 * s - 2 * s, 20.0 + 10 * s + 2 * s)
+    assert step_with(held, AHEAD, yaw=math.pi / 4, position=beside, t=4.0).command.right_mps == pytest.approx(0.6)
+    straight = turned_east(config)
+    assert step_with(straight, AHEAD, yaw=math.pi / 4, position=beside, t=4.0).command.right_mps == (
+        pytest.approx(1.8))
+
+
+def test_the_hold_ends_past_its_branch_s_end():
+    """The branch of a route's instruction ends where the map stops saying where it runs:
+    1 m past it the hold is over within its 6 s, and the straightest road is flown."""
+    config = ControllerConfig(turn_hold_s=6.0)
+    short = ((1.0, 20.0), (41.0, 20.0))
+    held = turned_east(config, Instruction(yaw_rad=0.0, point_m=(1.0, 20.0), path_m=short))
+    cands = sorted(c.direction for c in candidates(TWO_NEAR, config.candidate_threshold, config.grid_points))
+    assert step_with(held, TWO_NEAR, yaw=-0.2, position=(40.0, 20.0), t=4.0).chosen.direction == (
+        pytest.approx(cands[1]))
+    assert step_with(held, TWO_NEAR, yaw=-0.2, position=(42.0, 20.0), t=4.1).chosen.direction == (
+        pytest.approx(cands[0]))

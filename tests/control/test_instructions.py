@@ -5,7 +5,7 @@ import pytest
 from uavpatrol.messages import Telemetry
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.control.instructions import (
-    Button, Instruction, InstructionQueue, button_command, instruction_from_dict, line_right_m,
+    Button, Instruction, InstructionQueue, button_command, instruction_from_dict,
 )
 from uavpatrol.control.safety import point_in_polygon
 from uavpatrol.control.state_machine import PatrolEvent
@@ -15,17 +15,6 @@ NORTH, WEST = math.pi / 2, math.pi
 
 def at(x, y, yaw, t=0.0):
     return Telemetry.at_position(t, (x, y), yaw)
-
-
-@pytest.mark.parametrize("telemetry,point,line_yaw,right_m", [
-    (at(0.0, 0.0, NORTH), (3.0, 10.0), NORTH, 3.0),       # a line north, 3 m east of a drone facing north
-    (at(0.0, 0.0, NORTH), (-2.0, -40.0), -NORTH, -2.0),   # a line 2 m west, run south: left whichever way it runs
-    (at(0.0, 0.0, 0.0), (5.0, -2.0), 0.0, 2.0),           # facing east, the line y = -2 lies 2 m to the right
-    (at(0.0, 0.0, NORTH), (0.0, 10.0), 0.0, 0.0),         # crossing the line ahead: beside it by 0 along the right axis
-    (at(10.0, 5.0, math.radians(30)), (10.0, 0.0), 0.0, 5.0 * math.cos(math.radians(30))),  # yawed 30 deg off it
-])
-def test_line_right_m(telemetry, point, line_yaw, right_m):
-    assert line_right_m(telemetry, point, line_yaw) == pytest.approx(right_m, abs=1e-9)
 
 
 def test_map_instruction_activates_in_its_zone_and_is_consumed_after_the_turn():

@@ -67,6 +67,13 @@ def test_edge_refinement_variants_name_the_rows():
     assert list(both) == ["uavpatrolnet", "uavpatrolnet (network only)", "oracle"]
     assert both["uavpatrolnet (network only)"] == ("a.onnx", None)
     assert file_stem("uavpatrolnet (network only)") == "uavpatrolnet-network-only"
+    # one rule off: every other stays as shipped
+    no_edges = policy_variants(models, "no-edges")
+    assert list(no_edges) == ["uavpatrolnet (no-edges)", "oracle"]
+    edges = no_edges["uavpatrolnet (no-edges)"][1]
+    assert not edges.refine_edges and edges.road_ahead == DEFAULT_EDGE_REFINEMENT.road_ahead and edges.mirror_average
+    no_ahead = policy_variants(models, "no-road-ahead")["uavpatrolnet (no-road-ahead)"][1]
+    assert no_ahead.road_ahead is None and no_ahead.refine_edges and no_ahead.mirror_average
     with pytest.raises(UserError, match="on, off, both"):
         policy_variants(models, "sometimes")
 

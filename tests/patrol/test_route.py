@@ -92,6 +92,7 @@ def test_corner_instructions_point_along_the_road_after_each_sharp_corner_of_the
     assert corner.point_m == (100.0, 0.0)
     assert corner.yaw_rad == pytest.approx(math.pi / 2)   # north, along road 1 walked from its end
     assert corner.label == "corner 1"
+    assert corner.path_m == tuple((100.0, 5.0 * k) for k in range(21))  # the route's next 100 m
     assert corner_instructions(route, roads, min_turn_rad=math.radians(15))[1].yaw_rad == pytest.approx(
         math.radians(70))                                 # node 2 counts at 15 deg: 20 deg right of north
 
@@ -122,3 +123,26 @@ def test_a_junction_with_an_instruction_is_crossed_once(network, attempts):
         route = generate_route(network, seed, attempts=attempts)
         asked = [j.node for j in route.junctions if j.instruction is not None]
         assert all(sum(j.node == node for j in route.junctions) == 1 for node in asked)
+
+
+def test_each_instruction_carries_its_branch_up_to_the_next_instruction():
+    from uavpatrol.patrol.route import BRANCH_PATH_M, Junction, with_branch_paths
+    from uavpatrol.sim.roads import Road, RoadNetwork
+
+    # east 100 m to node 1, north 60 m to node 2, east 60 m to node 3 (and on, 100 m, to node 4)
+    nodes = {0: (0.0, 0.0), 1: (100.0, 0.0), 2: (100.0, 60.0), 3: (160.0, 60.0), 4: (260.0, 60.0)}
+    roads = RoadNetwork(nodes, [Road(0, 0, 1, np.array([nodes[0], nodes[1]]), 6.0),
+                                Road(1, 2, 1, np.array([nodes[2], nodes[1]]), 6.0),   # drawn north to south
+                                Road(2, 2, 3, np.array([nodes[2], nodes[3]]), 6.0),
+                                Road(3, 3, 4, np.array([nodes[3], nodes[4]]), 6.0)])
+    asked = (Instruction(yaw_rad=math.pi / 2, point_m=nodes[1]), Instruction(yaw_rad=0.0, point_m=nodes[2]))
+    route = Route((10.0, 0.0), 0.0, 10.0, ((0, True), (1, False), (2, True), (3, True)), nodes[4], 310.0, asked,
+                  (Junction(1, 90.0, 0), Junction(2, 150.0, 1)))
+    north, east = with_branch_paths(route, roads).instructions
+    # the first branch runs north to the next instruction's junction (60 m), every 5 m
+    assert north.path_m == tuple((100.0, 5.0 * k) for k in range(13))
+    assert north.yaw_rad == math.pi / 2 and north.point_m == nodes[1]
+    # the second one east for BRANCH_PATH_M (100 m), past node 3 (no instruction there)
+    assert east.path_m == tuple((100.0 + 5.0 * k, 60.0) for k in range(int(BRANCH_PATH_M / 5) + 1))
+    # and the path survives the route's JSON
+    assert Route.from_dict(with_branch_paths(route, roads).to_dict()).instructions[1].path_m == east.path_m

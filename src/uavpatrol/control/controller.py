@@ -36,7 +36,8 @@ from dataclasses import dataclass
 from uavpatrol.control import safety
 from uavpatrol.control.command import HOLD, Command
 from uavpatrol.control.config import ControllerConfig
-from uavpatrol.control.instructions import Button, Instruction, InstructionQueue, button_command, line_right_m
+from uavpatrol.control.branch import BranchPose, branch_line, branch_pose
+from uavpatrol.control.instructions import Button, Instruction, InstructionQueue, button_command
 from uavpatrol.control.state_machine import PatrolEvent, PatrolState, PatrolStateMachine, Transition
 from uavpatrol.geometry.conventions import DIRECTION_FULL_SCALE_RAD, wrap_angle_rad
 from uavpatrol.messages import Telemetry
@@ -121,13 +122,24 @@ def patrol_target(chosen: Candidate | None, translation: float, config: Controll
 
 @dataclass(frozen=True)
 class TurnCommitment:
-    """An instructed turn the controller is committed to (flying it, or holding its heading after it)."""
+    """An instructed turn the controller is committed to flying."""
 
     instruction_id: int
     until_s: float
     """When the commitment ends [s, telemetry clock] unless renewed or carried out first."""
     heading_rad: float
-    """The heading the turn flies to, or holds [rad, CCW from east]."""
+    """The heading the turn flies to [rad, CCW from east]."""
+
+
+@dataclass(frozen=True)
+class TurnHold:
+    """The branch held after an instructed turn (:mod:`uavpatrol.control.branch`)."""
+
+    instruction_id: int
+    until_s: float
+    """When the hold ends [s, telemetry clock] unless the branch line ends or another instruction takes over first."""
+    line: tuple[tuple[float, float], ...]
+    """The branch's centre line (x, y) [m]: the instruction's path, or its straight line."""
 
 
 class PatrolController:
@@ -150,8 +162,8 @@ class PatrolController:
         self._instruction_events: list[tuple[str, int]] = []
         self._commit: TurnCommitment | None = None
         """The instructed turn under way."""
-        self._hold: TurnCommitment | None = None
-        """The heading held after an instructed turn reached it."""
+        self._hold: TurnHold | None = None
+        """The branch held after an instructed turn reached its heading."""
 
     @property
     def state(self) -> PatrolState:
@@ -253,15 +265,15 @@ class PatrolController:
                  and guidance.ahead_m > cfg.map_turn_lead_m and self._commit is None)
         chosen = choose_candidate(cands, None if early else desired)
         chosen = self._committed_turn(telemetry, guidance, chosen, near_turn)
+        pose = None
         if self._commit is None and self._hold is not None:
-            chosen = self._held_turn(telemetry, guidance, cands, chosen)
-        holding = self._commit is None and self._hold is not None
+            chosen, pose = self._held_turn(telemetry, guidance, cands, chosen)
         translation = prediction.translation
-        if holding and translation is not None:
+        if pose is not None and translation is not None:
             translation = cfg.turn_hold_translation_weight * translation
         target = patrol_target(chosen, translation, cfg, turning=self._commit is not None)
-        if holding and cfg.turn_hold_line_gain_mps_per_m > 0:
-            target = Command(target.forward_mps, target.right_mps + self._hold_line_right_mps(telemetry),
+        if pose is not None and cfg.turn_hold_line_gain_mps_per_m > 0:
+            target = Command(target.forward_mps, target.right_mps + cfg.turn_hold_line_gain_mps_per_m * pose.right_m,
                              target.yaw_rate_rps)
         smoothed = Command(cfg.speed_smoothing * self.previous.forward_mps
                            + (1 - cfg.speed_smoothing) * target.forward_mps,
@@ -302,41 +314,39 @@ class PatrolController:
         if abandoned or now_s > commit.until_s or reached:
             self._commit = None
             # only a heading the user gave is the branch's; "left" is just ~90 deg
-            if (reached and not abandoned and cfg.turn_hold_s > 0
-                    and self.instructions.instruction(commit.instruction_id).yaw_rad is not None):
-                self._hold = TurnCommitment(commit.instruction_id, now_s + cfg.turn_hold_s, commit.heading_rad)
+            instruction = self.instructions.instruction(commit.instruction_id)
+            if reached and not abandoned and cfg.turn_hold_s > 0 and instruction.yaw_rad is not None:
+                line = branch_line(instruction.point_m, instruction.yaw_rad, instruction.path_m)
+                self._hold = TurnHold(commit.instruction_id, now_s + cfg.turn_hold_s, line)
             return chosen
         if chosen is not None and on_instructed_side(chosen.direction, remaining, cfg.instruction_min_turn):
             return chosen
         direction = max(-cfg.turn_commit_direction, min(cfg.turn_commit_direction, remaining))
         return Candidate(direction=direction, mean_density=cfg.candidate_threshold, start=direction, end=direction)
 
-    def _held_turn(self, telemetry: Telemetry, guidance, cands, chosen: Candidate | None) -> Candidate | None:
-        """Within ``turn_hold_s`` of a finished instructed turn: the candidate closest to the
-        turn's heading, steered at most ``turn_hold_rad`` away from that heading. A button or
-        phrase taking over ends the hold; the next map instruction's zone does not (its
-        own turn waits for its point, and replaces the hold when committed)."""
+    def _held_turn(self, telemetry: Telemetry, guidance, cands,
+                   chosen: Candidate | None) -> tuple[Candidate | None, BranchPose | None]:
+        """Within ``turn_hold_s`` of a finished instructed turn, while the drone is on the
+        branch's line (:func:`uavpatrol.control.branch.branch_pose`): the candidate closest
+        to the branch's heading where the drone is, steered at most ``turn_hold_rad`` away
+        from that heading, and the drone's pose on the line (None once the hold is over).
+        A button or phrase taking over ends the hold, and so does leaving the line's far
+        end behind; the next map instruction's zone does not (its own turn waits for its
+        point, and replaces the hold when committed)."""
         hold = self._hold
-        heading = hold.heading_rad
         other = guidance.instruction_id not in (None, hold.instruction_id)
-        if telemetry.time_s > hold.until_s or (other and not self.instructions.instruction(guidance.instruction_id).on_map):
+        pose = branch_pose(hold.line, telemetry.position_m, telemetry.yaw_rad)
+        if (telemetry.time_s > hold.until_s or pose.beyond_end
+                or (other and not self.instructions.instruction(guidance.instruction_id).on_map)):
             self._hold = None
-            return chosen
+            return chosen, None
         if chosen is None:
-            return None
-        offset = float(wrap_angle_rad(heading - telemetry.yaw_rad)) / DIRECTION_FULL_SCALE_RAD
+            return None, pose
+        offset = float(wrap_angle_rad(pose.heading_rad - telemetry.yaw_rad)) / DIRECTION_FULL_SCALE_RAD
         best = choose_candidate(cands, offset) or chosen
         span = self.config.turn_hold_rad / DIRECTION_FULL_SCALE_RAD
         direction = max(offset - span, min(offset + span, best.direction))
-        return Candidate(direction=direction, mean_density=best.mean_density, start=best.start, end=best.end)
-
-    def _hold_line_right_mps(self, telemetry: Telemetry) -> float:
-        """Sideways speed [m/s] towards the held instruction's line (its point along its heading)."""
-        instruction = self.instructions.instruction(self._hold.instruction_id)
-        if instruction.point_m is None or instruction.yaw_rad is None:
-            return 0.0
-        offset = line_right_m(telemetry, instruction.point_m, instruction.yaw_rad)
-        return self.config.turn_hold_line_gain_mps_per_m * offset
+        return Candidate(direction=direction, mean_density=best.mean_density, start=best.start, end=best.end), pose
 
     def _return(self, telemetry: Telemetry) -> ControlStep:
         target, distance = safety.return_home_command(telemetry, self.home_m, self.config)

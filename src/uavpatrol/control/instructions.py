@@ -42,7 +42,9 @@ class Instruction:
 
     Exactly one of ``turn_rad`` (relative, |turn| <= pi/2, + = left) and ``yaw_rad``
     (absolute) is set. ``radius_m`` (None = the config's default) only with a point;
-    ``ordinal`` >= 1 only without one. ValueError otherwise.
+    ``ordinal`` >= 1 only without one. ``path_m``: the branch's centre line (x, y) [m] from
+    the point on, at least two points, only with a point and a ``yaw_rad`` (a turn held after
+    the instruction follows it, :mod:`uavpatrol.control.branch`). ValueError otherwise.
     """
 
     turn_rad: float | None = None
@@ -51,6 +53,7 @@ class Instruction:
     radius_m: float | None = None
     ordinal: int = 1
     label: str = ""
+    path_m: tuple[tuple[float, float], ...] | None = None
 
     def __post_init__(self):
         if (self.turn_rad is None) == (self.yaw_rad is None):
@@ -73,6 +76,16 @@ class Instruction:
             raise ValueError(f"effect-zone radius must be positive, got {self.radius_m} m")
         if not (isinstance(self.ordinal, int) and self.ordinal >= 1):
             raise ValueError(f"ordinal must be an integer >= 1, got {self.ordinal!r}")
+        if self.path_m is not None:
+            if self.point_m is None or self.yaw_rad is None:
+                raise ValueError("a branch path needs a map point and a heading (yaw)")
+            try:
+                path = tuple((float(x), float(y)) for x, y in self.path_m)
+            except (TypeError, ValueError):
+                raise ValueError(f"a branch path must be a list of [x, y] metres, got {self.path_m!r}") from None
+            if len(path) < 2 or not all(math.isfinite(v) for p in path for v in p):
+                raise ValueError("a branch path needs at least two finite [x, y] points")
+            object.__setattr__(self, "path_m", path)
 
     @property
     def on_map(self) -> bool:
@@ -98,17 +111,20 @@ class Instruction:
             out["point_m"] = list(self.point_m)
             if self.radius_m is not None:
                 out["radius_m"] = self.radius_m
+            if self.path_m is not None:
+                out["path_m"] = [list(p) for p in self.path_m]
         elif self.ordinal != 1:
             out["ordinal"] = self.ordinal
         return out
 
 
 def instruction_from_dict(entry: dict) -> Instruction:
-    """An instruction from ``{"turn_deg" | "yaw_deg", "point_m"?, "radius_m"?, "ordinal"?, "label"?}``.
+    """An instruction from ``{"turn_deg" | "yaw_deg", "point_m"?, "radius_m"?, "path_m"?, "ordinal"?, "label"?}``.
 
-    ``turn_deg`` + = left; ``yaw_deg`` CCW from east (world ENU). ValueError on anything else.
+    ``turn_deg`` + = left; ``yaw_deg`` CCW from east (world ENU); ``path_m`` the branch's
+    centre line ``[[x, y], ...]`` [m] from the point on. ValueError on anything else.
     """
-    allowed = {"turn_deg", "yaw_deg", "point_m", "radius_m", "ordinal", "label"}
+    allowed = {"turn_deg", "yaw_deg", "point_m", "radius_m", "path_m", "ordinal", "label"}
     unknown = sorted(set(entry) - allowed)
     if unknown:
         raise ValueError(f"unknown instruction key(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
@@ -117,7 +133,7 @@ def instruction_from_dict(entry: dict) -> Instruction:
     return Instruction(
         turn_rad=None if turn is None else math.radians(float(turn)),
         yaw_rad=None if yaw is None else math.radians(float(yaw)),
-        point_m=entry.get("point_m"), radius_m=entry.get("radius_m"),
+        point_m=entry.get("point_m"), radius_m=entry.get("radius_m"), path_m=entry.get("path_m"),
         ordinal=entry.get("ordinal", 1), label=str(entry.get("label", "")),
     )
 
@@ -148,17 +164,6 @@ def point_ahead_m(telemetry: Telemetry, point_m) -> float:
     (negative: behind)."""
     x, y = telemetry.position_m
     return (point_m[0] - x) * math.cos(telemetry.yaw_rad) + (point_m[1] - y) * math.sin(telemetry.yaw_rad)
-
-
-def line_right_m(telemetry: Telemetry, point_m, line_yaw_rad: float) -> float:
-    """How far [m] the line through ``point_m`` along ``line_yaw_rad`` lies to the right
-    of ``telemetry``'s position, measured along the drone's right axis (negative: to its left)."""
-    x, y = telemetry.position_m
-    dx, dy = point_m[0] - x, point_m[1] - y
-    ux, uy = math.cos(line_yaw_rad), math.sin(line_yaw_rad)
-    along = dx * ux + dy * uy
-    px, py = dx - along * ux, dy - along * uy  # position -> nearest point of the line
-    return px * math.sin(telemetry.yaw_rad) - py * math.cos(telemetry.yaw_rad)
 
 
 @dataclass

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -164,7 +165,10 @@ def _rate_cell(s: dict) -> str:
 
 
 NETWORK_ONLY_SUFFIX = " (network only)"
-EDGE_REFINEMENT_MODES = ("on", "off", "both")
+EDGE_REFINEMENT_MODES = ("on", "off", "both", "no-edges", "no-road-ahead")
+SINGLE_RULE_OFF = {"no-edges": replace(DEFAULT_EDGE_REFINEMENT, refine_edges=False),
+                   "no-road-ahead": replace(DEFAULT_EDGE_REFINEMENT, road_ahead=None)}
+"""``--edge-refinement`` modes that fly the networks with one post-processing rule off."""
 
 
 def policy_variants(models: dict[str, str], edge_refinement: str) -> dict[str, tuple[str, EdgeRefinementConfig | None]]:
@@ -172,7 +176,9 @@ def policy_variants(models: dict[str, str], edge_refinement: str) -> dict[str, t
 
     ``on``: every model with the refinement (:mod:`uavpatrol.policy.road_edges`); ``off``:
     the networks alone; ``both``: each model twice, the second row named
-    ``NAME (network only)``. The oracle needs no refinement and is flown once.
+    ``NAME (network only)``; ``no-edges`` / ``no-road-ahead``: every model with all but the
+    road-edge refinement / the road-ahead check (:data:`SINGLE_RULE_OFF`). The oracle needs
+    no refinement and is flown once.
     """
     if edge_refinement not in EDGE_REFINEMENT_MODES:
         raise UserError(f"--edge-refinement must be one of {', '.join(EDGE_REFINEMENT_MODES)}, "
@@ -182,6 +188,8 @@ def policy_variants(models: dict[str, str], edge_refinement: str) -> dict[str, t
         if spec == ORACLE:
             variants[name] = (spec, None)
             continue
+        if edge_refinement in SINGLE_RULE_OFF:
+            variants[f"{name} ({edge_refinement})"] = (spec, SINGLE_RULE_OFF[edge_refinement])
         if edge_refinement in ("on", "both"):
             variants[name] = (spec, DEFAULT_EDGE_REFINEMENT)
         if edge_refinement in ("off", "both"):

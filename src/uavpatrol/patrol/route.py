@@ -19,7 +19,8 @@ Route JSON (``route.json``, format ``uavpatrol-route/1``)::
       "legs": [{"road": 3, "from_start": true}, ...],  # roads in order; from_start: walked start -> end
       "end_m": [x, y],
       "length_m": 1000.0,
-      "instructions": [{"point_m": [x, y], "yaw_deg": 180.0, "radius_m": 60.0, "label": "..."}],
+      "instructions": [{"point_m": [x, y], "yaw_deg": 180.0, "radius_m": 60.0, "label": "...",
+                        "path_m": [[x, y], ...]}],             # the branch's first 100 m
       "junctions": [{"node": 17, "arc_m": 212.5, "instruction": 0}]  # every junction crossed; null = none
     }
 
@@ -59,6 +60,13 @@ SEARCH_STEPS = 60000
 """Junction and bend choices the search tries in all before it gives up."""
 JUNCTION_PLACEMENT_M = 8.0
 """A map instruction's point farther than this [m] from every junction is reported."""
+BRANCH_PATH_M = 100.0
+"""A route's map instruction carries the route's next this many metres after its point (up to
+the next instruction's) as its branch's path: the branch as the map has it, which a turn
+held after the instruction follows (:mod:`uavpatrol.control.branch`); a 12 s hold covers
+at most ~96 m at the 8 m/s cruise speed."""
+BRANCH_PATH_STEP_M = 5.0
+"""Spacing [m] of a branch path's points."""
 
 
 @dataclass(frozen=True)
@@ -159,12 +167,50 @@ def generate_route(roads: RoadNetwork, seed: int, length_m: float = 1000.0, turn
     for _ in range(attempts if long_roads else 0):
         route = _try_route(roads, rng, long_roads, length_m, turns, radius_m, p_turn)
         if route is not None:
-            return route
+            return with_branch_paths(route, roads)
     search = _RouteSearch(roads, rng, length_m, turns, radius_m)
     route = search.run()
     if route is not None:
-        return route
+        return with_branch_paths(route, roads)
     raise ValueError(search.why_not())
+
+
+def _arcs(line: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+
+
+def _branch_path(line: np.ndarray, arcs: np.ndarray, point_m, near_arc_m: float,
+                 until_arc_m: float) -> tuple[tuple[float, float], ...]:
+    """The route's centre line from its vertex nearest ``point_m`` (searched within 30 m of
+    ``near_arc_m`` along it) for :data:`BRANCH_PATH_M` or up to ``until_arc_m``, starting at
+    ``point_m`` itself, every :data:`BRANCH_PATH_STEP_M` [m], rounded to 1 cm; empty where
+    the route ends there."""
+    window = np.nonzero(np.abs(arcs - near_arc_m) <= 30.0)[0]
+    window = window if len(window) else np.arange(len(line))
+    k = int(window[np.argmin(np.linalg.norm(line[window] - np.asarray(point_m), axis=1))])
+    end = min(arcs[k] + BRANCH_PATH_M, max(until_arc_m, arcs[k] + BRANCH_PATH_STEP_M))
+    ahead = line[(arcs > arcs[k]) & (arcs <= end + 1e-6)]
+    if not len(ahead):
+        return ()
+    path = resample(np.vstack([np.asarray(point_m, float)[None], ahead]), BRANCH_PATH_STEP_M)
+    return tuple((round(float(x), 2), round(float(y), 2)) for x, y in path)
+
+
+def with_branch_paths(route: Route, roads: RoadNetwork) -> Route:
+    """``route`` with each junction instruction's branch path (:data:`BRANCH_PATH_M`)."""
+    line = route.polyline(roads)
+    arcs = _arcs(line)
+    at = {j.instruction: j.arc_m for j in route.junctions if j.instruction is not None}
+    order = sorted(at.values())
+    instructions = []
+    for index, ins in enumerate(route.instructions):
+        arc = at[index]
+        until = next((a for a in order if a > arc), math.inf)
+        path = _branch_path(line, arcs, ins.point_m, arc, until)
+        instructions.append(Instruction(yaw_rad=ins.yaw_rad, point_m=ins.point_m, radius_m=ins.radius_m,
+                                        label=ins.label, path_m=path if len(path) >= 2 else None))
+    return Route(route.start_m, route.start_yaw_rad, route.start_arc_m, route.legs, route.end_m,
+                 route.length_m, tuple(instructions), route.junctions)
 
 
 def _try_route(roads, rng, long_roads, length_m, turns, radius_m, p_turn) -> Route | None:
@@ -362,20 +408,30 @@ class _RouteSearch:
 def corner_instructions(route: Route, roads: RoadNetwork,
                         min_turn_rad: float = CORNER_MIN_TURN_RAD) -> tuple[Instruction, ...]:
     """A map instruction on every sharp corner (:meth:`RoadNetwork.corners`) the route turns
-    at, pointing along the road after it (its first 15 m), in route order: what a user who
+    at, pointing along the road after it (its first 15 m), with the route after it as its
+    branch's path (:data:`BRANCH_PATH_M`), in route order: what a user who
     knows the road gives besides the junction turns, since at a corner of one road the
     network often shows the road straight ahead until the drone is over it."""
     corners = set(roads.corners(min_turn_rad))
-    found = []
+    line = route.polyline(roads)
+    arcs = _arcs(line)
+    found = []  # (arc along the route [m], node, yaw)
+    arc = roads.road(route.legs[0][0]).length_m - route.start_arc_m
     for (road_id, from_start), (next_id, next_from_start) in zip(route.legs[:-1], route.legs[1:]):
         road = roads.road(road_id)
         node = road.end_node if from_start else road.start_node
         if node in corners:
-            x, y = roads.nodes[node]
             yaw = _heading_along(leg_points(roads, next_id, next_from_start), 15.0)
-            found.append(Instruction(yaw_rad=float(wrap_angle_rad(yaw)), point_m=(float(x), float(y)),
-                                     label=f"corner {node}"))
-    return tuple(found)
+            found.append((arc, node, float(wrap_angle_rad(yaw))))
+        arc += roads.road(next_id).length_m
+    stops = sorted([j.arc_m for j in route.junctions if j.instruction is not None] + [a for a, _, _ in found])
+    out = []
+    for arc, node, yaw in found:
+        x, y = (float(v) for v in roads.nodes[node])
+        path = _branch_path(line, arcs, (x, y), arc, next((a for a in stops if a > arc), math.inf))
+        out.append(Instruction(yaw_rad=yaw, point_m=(x, y), label=f"corner {node}",
+                               path_m=path if len(path) >= 2 else None))
+    return tuple(out)
 
 
 def _turn_word(turn_rad: float) -> str:

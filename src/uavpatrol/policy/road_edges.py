@@ -63,6 +63,9 @@ class EdgeRefinementConfig:
     """Only components with ``|mean|`` at most this (normalised; 0.12 = 10.8 deg) are refined."""
     min_peak_ratio: float = 2.0
     """The peak must be at least this many times the histogram's mean to be trusted."""
+    refine_edges: bool = True
+    """Move near-straight components onto the frame's road edges (False: mirror averaging and
+    the road-ahead check alone, to measure what the refinement earns)."""
     road_ahead: RoadAheadConfig | None = RoadAheadConfig()
     """The road-ahead check run after the edges (None: off)."""
     mirror_average: bool = True
@@ -186,7 +189,8 @@ def refine_prediction(frame_bgr: np.ndarray, prediction: Prediction,
     """
     if config is None:
         return prediction
-    return check_road_ahead(frame_bgr, _refine_on_edges(frame_bgr, prediction, config), config.road_ahead)
+    refined = _refine_on_edges(frame_bgr, prediction, config) if config.refine_edges else prediction
+    return check_road_ahead(frame_bgr, refined, config.road_ahead)
 
 
 def _refine_on_edges(frame_bgr: np.ndarray, prediction: Prediction, config: EdgeRefinementConfig) -> Prediction:
