@@ -1,9 +1,13 @@
 """The fixed-rate runtime loop: frames -> policy -> pilot (watchdog + controller) -> link.
 
 Timing: a tick runs as soon as a new camera frame arrives (at least half a period after the
-previous frame's tick), one period (100 ms) after the previous tick, or at the moment the
-latest frame turns stale (300 ms), whichever is first; so the command answers a frame
-within milliseconds and the hold for a stale frame is sent as soon as it is due. Each tick:
+previous frame's tick), at the moment the latest frame turns stale (300 ms), or, when
+neither comes, one period (100 ms) after the previous tick but never sooner than
+:data:`FRAME_WAIT_PERIODS` periods after the previous frame's tick; so the command answers
+a frame within milliseconds, the hold for a stale frame is sent as soon as it is due, and
+a camera at the loop's own rate (10 fps) whose frames come a few milliseconds late gets no
+frameless tick in between (with the plain period every late frame did: 84.5 % of the
+ticks of a 10 fps file had a frame). Each tick:
 
 1. takes operator messages (the station) and the link's events (refused input, lost link);
 2. for a new frame: runs the policy on it (``FrameInfo`` + ``PredictionInfo`` messages);
@@ -40,6 +44,10 @@ from uavpatrol.runtime.pilot import Pilot, TickResult, prediction_message
 from uavpatrol.policy.base import Policy
 
 MAX_FAULTS_PER_TICK = 20
+FRAME_WAIT_PERIODS = 1.5
+"""After a tick on a new frame, the next frame is waited for this many periods before a
+tick without one: a 10 fps camera's frames, due one period apart, may come up to half a
+period late without a frameless tick in between."""
 
 
 @dataclass(frozen=True)
@@ -119,7 +127,7 @@ class RuntimeLoop:
         while not self._end.is_set():
             if self.config.duration_s is not None and self.now_s() >= self.config.duration_s:
                 break
-            deadline = last_tick + self.period_s
+            deadline = max(last_tick + self.period_s, last_frame_tick + FRAME_WAIT_PERIODS * self.period_s)
             frame_now = self.link.latest_frame()
             if frame_now is not None and self._frame is not None:
                 # tick when the newest frame turns stale (the hold is due then), unless it
