@@ -36,28 +36,48 @@ def register_serve(commands) -> None:
                    help="seconds the MAVLink side flies the last velocity setpoint on when they stop "
                         "(default: ArduPilot's GUID_TIMEOUT 3, PX4's COM_OF_LOSS_T 1)")
     p.add_argument("--no-gps-noise", action="store_true", help="report the true position instead of a GPS fix")
+    p.add_argument("--camera", default="400x225", metavar="WxH",
+                   help="camera frame size [px] (default 400x225; a walker to label wants 640x360 at 30 m)")
+    p.add_argument("--walker", action="store_true",
+                   help="film a navigator walking the road 4 m behind the point below the drone, at its pace, "
+                        "so that a flight recorded with `fly --record` labels with `uavpatrol label`")
+    p.add_argument("--walker-truth", metavar="CSV",
+                   help="with --walker: write each step's exact walker box and labels here at the end")
     p.add_argument("--duration", type=float, help="stop after this many seconds")
     p.set_defaults(handler=run)
 
 
+def _camera_size(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise UserError(f"--camera {text!r} is not WIDTHxHEIGHT in pixels, e.g. 640x360") from None
+    return width, height
+
+
 def run(args) -> int:
     from uavpatrol.sim.env import EnvConfig, GpsConfig, PatrolEnv
+    from uavpatrol.sim.lead_walker import LeadWalkerConfig
     from uavpatrol.sim.server import ServeConfig, SimServer
     from uavpatrol.sim.world import load_world
 
     def port(value):
         return None if value < 0 else value
 
+    if args.walker_truth and not args.walker:
+        raise UserError("--walker-truth writes the walker's truth: give --walker too")
+    width, height = _camera_size(args.camera)
     try:
         config = ServeConfig(host=args.host, sim_port=port(args.port),
                              mavlink=None if args.mavlink == "off" else args.mavlink, autopilot=args.autopilot,
                              dji_app_port=port(args.dji_port), dji_station_port=args.dji_station_port,
                              dji_telemetry_period_s=args.dji_telemetry_period, video_port=port(args.video_port),
                              start_flying=not args.on_ground, duration_s=args.duration,
-                             prearm_wait_s=args.prearm_wait, setpoint_timeout_s=args.setpoint_timeout)
+                             prearm_wait_s=args.prearm_wait, setpoint_timeout_s=args.setpoint_timeout,
+                             walker=LeadWalkerConfig() if args.walker else None)
         env = PatrolEnv(load_world(int(args.world) if args.world.isdigit() else args.world),
-                        EnvConfig(altitude_m=args.altitude, gps=GpsConfig(enabled=not args.no_gps_noise),
-                                  observation_order="bgr"))
+                        EnvConfig(width_px=width, height_px=height, altitude_m=args.altitude,
+                                  gps=GpsConfig(enabled=not args.no_gps_noise), observation_order="bgr"))
     except ValueError as exc:
         raise UserError(str(exc)) from exc
     server = SimServer(env, config, seed=args.seed)
@@ -82,6 +102,8 @@ def run(args) -> int:
         pass
     finally:
         server.close()
+    if args.walker_truth:
+        print(f"walker truth    {server.write_walker_truth(args.walker_truth)} ({len(server.walker_truth)} steps)")
     scores = server.mean_scores()
     if scores is not None:
         print(f"patrol scores over {len(server.scores)} steps: direction {scores[0]:.1f}, translation {scores[1]:.1f}")
