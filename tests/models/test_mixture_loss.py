@@ -79,39 +79,39 @@ def test_direction_only_sample_adds_nothing_to_translation_loss():
     assert t.counts["translation"].item() == 1
 
 
-def test_set_nll_is_the_mean_over_targets_and_the_plain_nll_for_one():
+def test_set_nll_is_the_weighted_mean_over_targets_and_the_plain_nll_for_one():
     from uavpatrol.models.mixture_loss import masked_set_nll
 
     rng = np.random.default_rng(4)
     logits, means = torch.tensor(rng.normal(size=(3, 3))), torch.tensor(np.tanh(rng.normal(size=(3, 3))))
     one = torch.tensor([[0.1], [float("nan")], [-0.3]])
     mask = torch.tensor([[True], [False], [True]])
-    assert torch.equal(torch.stack(masked_set_nll(logits, means, one, mask, 0.05)),
-                       torch.stack(masked_mixture_nll(logits, means, one[:, 0], mask[:, 0], 0.05)))
+    assert torch.allclose(torch.stack(masked_set_nll(logits, means, one, mask.double(), 0.05)),
+                          torch.stack(masked_mixture_nll(logits, means, one[:, 0], mask[:, 0], 0.05)), atol=1e-12)
     targets = torch.tensor([[0.1, 0.7, float("nan")], [float("nan")] * 3, [-0.3, 0.2, -0.9]])
-    mask = torch.isfinite(targets)
-    total, count = masked_set_nll(logits, means, targets, mask, 0.05)
+    weights = torch.tensor([[1.0, 0.5, 0.0], [0.0] * 3, [1.0, 1.0, 1.0]])
+    total, count = masked_set_nll(logits, means, targets, weights, 0.05)
     lg, mu = logits.numpy(), means.numpy()
-    expected = (reference_nll(lg[[0, 0]], mu[[0, 0]], [0.1, 0.7], 0.05).mean()
-                + reference_nll(lg[[2, 2, 2]], mu[[2, 2, 2]], [-0.3, 0.2, -0.9], 0.05).mean())
-    assert count.item() == 2 and abs(total.item() - expected) < 1e-6
+    first = reference_nll(lg[[0, 0]], mu[[0, 0]], [0.1, 0.7], 0.05) @ [1.0, 0.5] / 1.5
+    third = reference_nll(lg[[2, 2, 2]], mu[[2, 2, 2]], [-0.3, 0.2, -0.9], 0.05).mean()
+    assert count.item() == 2 and abs(total.item() - (first + third)) < 1e-6
 
 
 def test_branches_give_every_road_its_share_of_the_weight():
-    """Two components on two branches: equal weights are the optimum (zero gradient), and the loss is
-    log 2 above a lone component's; the label on one branch's road is that branch, not a third target."""
+    """Two components on two branches: weights 1 : 0.8 (the label's road : the other) are the optimum
+    (zero gradient); the branch on the label's road is the label, not a second target."""
     loss = MixtureLoss(0.05, LossConfig())
-    logits = torch.zeros(1, 2, requires_grad=True)
+    logits = torch.log(torch.tensor([[0.8, 1.0]])).requires_grad_()
     out = {"mixture_logits": logits, "mixture_means": torch.tensor([[-0.5, 0.5]]), "translation": torch.zeros(1)}
-    branches = torch.tensor([[-0.5, 0.5, 0.0]])
+    branches = torch.tensor([[-0.5, 0.55, 0.0]])
     has_branch = torch.tensor([[True, True, False]])
-    terms = loss(out, torch.tensor([0.52]), torch.tensor([True]), torch.zeros(1), None, branches, has_branch)
-    expected = math.log(2.0) + math.log(0.05 * math.sqrt(2 * math.pi))
+    terms = loss(out, torch.tensor([0.5]), torch.tensor([True]), torch.zeros(1), None, branches, has_branch)
+    expected = -(math.log(1 / 1.8) + 0.8 * math.log(0.8 / 1.8)) / 1.8 + math.log(0.05 * math.sqrt(2 * math.pi))
     assert abs(terms.sums["direction"].item() - expected) < 1e-6 and terms.counts["direction"].item() == 1
     terms.loss.backward()
     assert torch.allclose(logits.grad, torch.zeros(1, 2), atol=1e-7)
     logits.grad = None
-    alone = loss(out, torch.tensor([0.52]), torch.tensor([True]), torch.zeros(1))  # the single label pulls to one side
+    alone = loss(out, torch.tensor([0.5]), torch.tensor([True]), torch.zeros(1))  # the single label pulls to one side
     alone.loss.backward()
     assert logits.grad[0, 1] < 0 < logits.grad[0, 0]
 
@@ -125,7 +125,7 @@ def test_a_label_on_no_branch_stays_a_target_and_frames_without_branches_keep_th
     has_branch = torch.tensor([[True, True], [False, False]])
     direction = torch.tensor([0.0, 0.3], dtype=torch.float64)
     terms = loss(out, direction, torch.tensor([True, True]), torch.zeros(2), None, branches, has_branch)
-    expected = (reference_nll(lg[[0, 0, 0]], mu[[0, 0, 0]], [0.0, -1.0, 1.0], 0.05).mean()
+    expected = (reference_nll(lg[[0, 0, 0]], mu[[0, 0, 0]], [0.0, -1.0, 1.0], 0.05) @ [1.0, 0.8, 0.8] / 2.6
                 + reference_nll(lg[[1]], mu[[1]], [0.3], 0.05)[0])
     assert abs(terms.sums["direction"].item() - expected) < 1e-6
     plain = loss(out, direction, torch.tensor([True, True]), torch.zeros(2), None, branches, torch.zeros(2, 2, dtype=bool))

@@ -163,3 +163,23 @@ def test_cosine_learning_rate_is_a_pure_function_of_the_epoch(recordings, tmp_pa
     assert epoch_lr(_config(recordings, tmp_path / "y", epochs=3, lr=1e-3), 2) == 1e-3
     with pytest.raises(UserError, match="--lr-schedule"):
         _config(recordings, tmp_path / "z", lr_schedule="step")
+
+
+def test_a_run_from_before_a_new_loss_setting_resumes_and_branch_targets_train(recordings, tmp_path):
+    from uavpatrol.training.run import _check_resume
+
+    config = _config(recordings, tmp_path / "run")
+    saved = config.to_dict()
+    del saved["loss"]["branch_weight"]
+    _check_resume({"config": saved}, config, tmp_path / "last.pt")  # the new field at its default: same run
+    saved["loss"]["direction_weight"] = 2.0
+    with pytest.raises(UserError, match="loss differ"):
+        _check_resume({"config": saved}, config, tmp_path / "last.pt")
+    for folder in recordings:  # branch targets beside the labels go into the loss
+        (Path(folder) / "branches.csv").write_text("frame,junction_m,junction_degree,branches\n0,5,3,-1 0.5\n")
+    try:
+        summary = train(_config(recordings, tmp_path / "branched", epochs=1))
+    finally:
+        for folder in recordings:
+            (Path(folder) / "branches.csv").unlink()
+    assert np.isfinite(summary["history"][0]["train_loss"])

@@ -10,12 +10,13 @@ nothing, not even a gradient: their label is replaced before any arithmetic and 
 term is multiplied by an exact zero. (The authors' loss was not masked: a bug.)
 
 A sample may carry several targets (every branch at a junction ahead, besides the walker's
-label): :func:`masked_set_nll` gives it the mean NLL of its targets,
+label), with weights w_j: :func:`masked_set_nll` gives it their weighted mean NLL,
 
-    nll_set = (1 / K) sum_j nll(d_j)
+    nll_set = sum_j w_j nll(d_j) / sum_j w_j
 
-whose minimum over the weights, for well-separated targets, puts 1/K of the weight on a
-component at each one: every branch gets a component. With one target it is ``nll``.
+whose minimum over the component weights, for well-separated targets, puts w_j / sum w of
+the weight on a component at each one: every branch gets a component. With one target it
+is ``nll``.
 """
 
 from __future__ import annotations
@@ -44,19 +45,20 @@ def masked_mixture_nll(logits: torch.Tensor, means: torch.Tensor, target: torch.
     return (per_sample * weight).sum(), weight.sum()
 
 
-def masked_set_nll(logits: torch.Tensor, means: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor,
+def masked_set_nll(logits: torch.Tensor, means: torch.Tensor, targets: torch.Tensor, weights: torch.Tensor,
                    sigma: float) -> tuple[torch.Tensor, torch.Tensor]:
-    """(sum over samples of the mean NLL of their masked-in targets, the number of samples with one) — scalars.
+    """(sum over samples of the weighted mean NLL of their targets, the number of samples with one) — scalars.
 
-    ``targets`` (B, K), ``mask`` (B, K) bool: True where the target is given (others may be NaN and
-    get no gradient). A sample without any target contributes nothing.
+    ``targets`` (B, K), ``weights`` (B, K) >= 0: 0 where a target is absent (it may be NaN there and
+    gets no gradient). A sample whose weights are all 0 contributes nothing.
     """
-    safe = torch.where(mask, targets, torch.zeros_like(targets))
+    given = weights > 0
+    safe = torch.where(given, targets, torch.zeros_like(targets))
     log_phi = torch.log_softmax(logits, dim=1)[:, None, :]
     z = (safe[:, :, None] - means[:, None, :]) / sigma
     nll = -torch.logsumexp(log_phi - 0.5 * z * z, dim=2) + math.log(sigma * math.sqrt(2 * math.pi))
-    weight = mask.to(nll.dtype)
-    per_target = weight.sum(dim=1)
-    per_sample = (nll * weight).sum(dim=1) / per_target.clamp(min=1)
-    has = (per_target > 0).to(nll.dtype)
+    weight = torch.where(given, weights, torch.zeros_like(weights)).to(nll.dtype)
+    total = weight.sum(dim=1)
+    per_sample = (nll * weight).sum(dim=1) / total.clamp(min=1e-12)
+    has = (total > 0).to(nll.dtype)
     return (per_sample * has).sum(), has.sum()

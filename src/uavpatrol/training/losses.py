@@ -6,10 +6,12 @@ validation means (and their all-reduce across DDP ranks) are exact.
 
 * :class:`MixtureLoss` (UAVPatrolNet, DroNet, resnet6): mixture NLL with the model's fixed
   sigma, masked to samples with a direction label; a sample with branch targets (simulator
-  footage before a junction, :mod:`uavpatrol.data.branch_targets`) takes the mean NLL of its
-  label and its branches, the label left out where a branch lies within 15 deg of it (the same
-  road, its exact direction from the world's geometry), + MSE on translation when the model
-  has a translation output, masked to samples with a translation label; weights 1:1 by
+  footage before a junction, :mod:`uavpatrol.data.branch_targets`) takes the weighted mean
+  NLL of its label (weight 1) and of every branch not on the label's road (within 15 deg of it;
+  weight ``branch_weight`` each, 0.8), so that at the optimum the label's road keeps the largest
+  share (1 / 2.6 = 0.38 at a crossing, the evaluation's fall-back candidate) and every other
+  branch gets 0.8 / 2.6 = 0.31, above the controller's candidate threshold 0.3; + MSE on
+  translation when the model has a translation output, masked to samples with a translation label; weights 1:1 by
   default (the authors').
 * :class:`TrailNetLoss`: per head, cross-entropy on binned labels, minus an entropy bonus,
   plus a penalty on the probability of the side opposite to the label.
@@ -34,9 +36,12 @@ class LossConfig:
     translation_weight: float = 1.0
     trailnet_entropy_weight: float = 0.1
     trailnet_opposite_weight: float = 0.5
+    branch_weight: float = 0.8
+    """Weight of each branch target of a sample against its label's 1 (:class:`MixtureLoss`)."""
 
     def __post_init__(self):
-        for name in ("direction_weight", "translation_weight", "trailnet_entropy_weight", "trailnet_opposite_weight"):
+        for name in ("direction_weight", "translation_weight", "trailnet_entropy_weight", "trailnet_opposite_weight",
+                     "branch_weight"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
@@ -67,6 +72,7 @@ def combine(sums: dict, counts: dict, weights: dict) -> torch.Tensor:
 class MixtureLoss:
     def __init__(self, sigma: float, config: LossConfig):
         self.sigma = sigma
+        self.branch_weight = config.branch_weight
         self.weights = {"direction": config.direction_weight, "translation": config.translation_weight}
 
     def __call__(self, outputs: dict, direction: torch.Tensor, has_direction: torch.Tensor,
@@ -79,10 +85,11 @@ class MixtureLoss:
             d_sum, d_count = masked_mixture_nll(logits, means, direction, has_direction, self.sigma)
         else:
             safe = torch.where(has_branch, branches, torch.zeros_like(branches))
-            same_road = (has_branch & ((safe - direction[:, None]).abs() < SAME_BRANCH)).any(dim=1)
+            labels_road = has_branch & has_direction[:, None] & ((safe - direction[:, None]).abs() < SAME_BRANCH)
             targets = torch.cat([direction[:, None], safe], dim=1)
-            mask = torch.cat([(has_direction & ~same_road)[:, None], has_branch], dim=1)
-            d_sum, d_count = masked_set_nll(logits, means, targets, mask, self.sigma)
+            weights = torch.cat([has_direction[:, None].to(logits.dtype),
+                                 (has_branch & ~labels_road).to(logits.dtype) * self.branch_weight], dim=1)
+            d_sum, d_count = masked_set_nll(logits, means, targets, weights, self.sigma)
         sums, counts = {"direction": d_sum}, {"direction": d_count}
         if "translation" in outputs:
             mask = translation_mask(translation, has_translation)

@@ -127,6 +127,9 @@ def _check_resume(ckpt: dict, config: TrainConfig, path: Path) -> None:
     # A setting added after the checkpoint was written counts as its default there.
     defaults = {f.name: f.default for f in dataclasses.fields(TrainConfig)
                 if f.default is not dataclasses.MISSING and not isinstance(f.default, (dict, list))}
+    for name, default in defaults.items():  # a field added to a nested setting (loss, augment) likewise
+        if dataclasses.is_dataclass(default) and isinstance(saved.get(name), dict):
+            saved = {**saved, name: {**dataclasses.asdict(default), **saved[name]}}
     changed = sorted(k for k in now if k not in RESUMABLE_CHANGES and saved.get(k, defaults.get(k)) != now[k])
     if changed:
         raise UserError(f"{path} was started with other settings ({', '.join(changed)} differ); rerun the same "
