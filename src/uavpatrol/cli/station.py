@@ -42,13 +42,14 @@ def _floats(text: str, count: int, option: str) -> tuple[float, ...]:
 
 
 def run(args) -> int:
-    from uavpatrol.station.launch import StationConfig, build_station, serve_forever
+    from uavpatrol.station.launch import StationConfig, build_station, listening_socket, serve_socket
 
     worlds = tuple(args.world or ["0"])
     config = StationConfig(host=args.host, port=args.port, token=args.token,
                            position_uncertainty_m=args.position_uncertainty_m,
                            worlds=tuple(int(w) if w.isdigit() else w for w in worlds),
                            models=("oracle", *(args.model or ())))
+    sock = listening_socket(config.host, config.port, config.token)  # a busy port fails before the map is drawn
     from uavpatrol.station.maps import map_from_image, map_from_tiles
     from uavpatrol.station.simulated import SimulatedPatrols
 
@@ -64,6 +65,7 @@ def run(args) -> int:
     else:
         map_view = patrols.map_of(config.worlds[0])
     hub = build_station(config, map_view=map_view, patrol_starter=patrols.start)
-    print(f"ground station on http://{args.host}:{args.port}/" + ("  (control needs the token)" if args.token else ""))
-    serve_forever(hub, args.host, args.port)
+    print(f"ground station on http://{args.host}:{sock.getsockname()[1]}/"
+          + ("  (control needs the token)" if args.token else ""), flush=True)
+    serve_socket(hub, sock)
     return 0

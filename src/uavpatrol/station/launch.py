@@ -9,6 +9,9 @@ runtime's message bus) and for tests (real sockets on loopback, a free port);
 from __future__ import annotations
 
 import asyncio
+import errno
+import os
+import socket
 import threading
 import time
 from dataclasses import dataclass, field, replace
@@ -73,13 +76,29 @@ def _uvicorn_server(hub: Hub, host: str, port: int):
     return uvicorn.Server(config)
 
 
-def serve_forever(hub: Hub, host: str, port: int) -> None:
-    """Serve until interrupted (blocking)."""
-    auth.check_bind(host, hub.policy.token)
+def listening_socket(host: str, port: int, token: str | None = None) -> socket.socket:
+    """A TCP socket listening on ``host:port`` (port 0: a free one, ``getsockname()[1]`` says
+    which), after :func:`auth.check_bind`; UserError, one line, for a port in use or an address
+    this machine does not have."""
+    auth.check_bind(host, token)
     try:
-        _uvicorn_server(hub, host, port).run()
+        return socket.create_server((host, port), family=socket.AF_INET6 if ":" in host else socket.AF_INET,
+                                    backlog=128)
     except OSError as exc:
-        raise UserError(f"cannot listen on {host}:{port} ({exc}); pick another --port") from exc
+        reason = os.strerror(exc.errno) if exc.errno else str(exc)
+        raise UserError(f"cannot listen on {host}:{port} ({reason}); pick another --port"
+                        + (" or stop what holds it" if exc.errno == errno.EADDRINUSE else "")) from exc
+
+
+def serve_forever(hub: Hub, host: str, port: int) -> None:
+    """Serve on ``host:port`` until interrupted (blocking); UserError (one line) if it cannot listen there."""
+    serve_socket(hub, listening_socket(host, port, hub.policy.token))
+
+
+def serve_socket(hub: Hub, sock: socket.socket) -> None:
+    """Serve on the listening socket ``sock`` (:func:`listening_socket`) until interrupted (blocking)."""
+    host, port = sock.getsockname()[:2]
+    _uvicorn_server(hub, host, port).run(sockets=[sock])
 
 
 @dataclass
