@@ -41,6 +41,7 @@ def test_the_groups_and_their_commands(parser):
     assert groups["simulate"] == ["map", "observe", "serve"]
     assert groups["label"] == ["batch", "eval", "export-patrol", "import-patrol", "run"]
     assert groups["patrol"] == ["bench", "compare", "run"]
+    assert groups["dataset"] == ["build", "export", "import"]
     hyphenated_top = [name for name in subcommands(parser) if name in ALIASES]
     assert hyphenated_top == []
 

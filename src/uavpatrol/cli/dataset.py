@@ -1,14 +1,16 @@
-"""``uavpatrol dataset build``: simulated recordings, auto-labeled into training/test folders."""
+"""``uavpatrol dataset build|export|import``: simulated recordings, auto-labeled into training/test
+folders; and labelled folders to and from a dataset format others read (:mod:`.dataset_exchange`)."""
 
 from __future__ import annotations
 
 import itertools
 
+from uavpatrol.cli.dataset_exchange import register_exchange
 from uavpatrol.errors import UserError
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("dataset", help="build auto-labeled datasets from simulated recordings")
+    parser = subparsers.add_parser("dataset", help="build auto-labeled datasets from simulated recordings; export and import them")
     commands = parser.add_subparsers(dest="dataset_command", metavar="WHAT", required=True)
     build = commands.add_parser(
         "build", help="film the navigator in several worlds and auto-label the footage (resumable)",
@@ -50,6 +52,8 @@ def register(subparsers) -> None:
                        help="required for world seeds >= 1000 (evaluation data only, never for training)")
     build.add_argument("--quiet", action="store_true", help="no progress bar")
     build.set_defaults(handler=run_build)
+
+    register_exchange(commands)
 
 
 def _floats(text: str, what: str) -> list[float]:
