@@ -10,7 +10,8 @@ from uavpatrol.errors import UserError
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("dataset", help="build auto-labeled datasets from simulated recordings; export and import them")
+    parser = subparsers.add_parser(
+        "dataset", help="build auto-labeled datasets from simulated recordings; export and import them")
     commands = parser.add_subparsers(dest="dataset_command", metavar="WHAT", required=True)
     build = commands.add_parser(
         "build", help="film the navigator in several worlds and auto-label the footage (resumable)",

@@ -15,7 +15,8 @@ def register_exchange(commands) -> None:
                     "OUT/RECORDING/images/ and a README.md dataset card; "
                     "datasets.load_dataset('imagefolder', data_dir=OUT) loads it. `dataset import` gives the "
                     "folders back exactly.")
-    export.add_argument("datasets", nargs="+", metavar="DATASET", help="labelled folders (their names name the recordings)")
+    export.add_argument("datasets", nargs="+", metavar="DATASET",
+                        help="labelled folders (their names name the recordings)")
     export.add_argument("--out", required=True, help="output folder (replaced if it exists)")
     export.add_argument("--format", choices=FORMATS, default="imagefolder",
                         help="dataset layout (default imagefolder: images + metadata.jsonl)")

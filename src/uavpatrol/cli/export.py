@@ -26,7 +26,8 @@ def checked_out_path(out: Path) -> Path:
         raise UserError(f"--out {out} must end in .onnx")
     folder = out.resolve().parent
     if not folder.is_dir():
-        raise UserError(f"--out {out}: folder {folder} does not exist; create it or give an --out in an existing folder")
+        raise UserError(f"--out {out}: folder {folder} does not exist; create it or give an --out in an "
+                        "existing folder")
     if not os.access(folder, os.W_OK):
         raise UserError(f"--out {out}: folder {folder} is not writable; give an --out in a writable folder")
     return out

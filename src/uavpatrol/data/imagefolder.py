@@ -130,11 +130,13 @@ def export_imagefolder(folders, out) -> dict[str, int]:
         for folder, name in zip(folders, names):
             columns, rows = _read_csv_rows(folder / LABELS_FILE)
             if "image" not in columns:
-                raise UserError(f"{folder / LABELS_FILE} has no image column; give folders written by `uavpatrol label`")
+                raise UserError(f"{folder / LABELS_FILE} has no image column; give folders written by "
+                                "`uavpatrol label`")
             for row in rows:
                 source = folder / row["image"]
                 if not source.is_file():
-                    raise UserError(f"image {source} of {folder / LABELS_FILE} does not exist; restore it or drop its row")
+                    raise UserError(f"image {source} of {folder / LABELS_FILE} does not exist; restore it or "
+                                    "drop its row")
                 target = tmp / name / row["image"]
                 target.parent.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(source, target)
@@ -207,7 +209,8 @@ def _foreign_layout(root: Path, records: list[dict]) -> tuple[list[dict], list[d
                         "it is not a road-direction dataset")
     extra_keys = []
     for record in records:
-        extra_keys += [k for k in record if k not in (*DEFAULT_COLUMNS, "file_name", "recording") and k not in extra_keys]
+        extra_keys += [k for k in record
+                       if k not in (*DEFAULT_COLUMNS, "file_name", "recording") and k not in extra_keys]
     columns = [*DEFAULT_COLUMNS, *extra_keys]
     out, names, seen = [], [], set()
     for index, record in enumerate(records):
