@@ -101,3 +101,14 @@ def test_bench_writes_into_runs_unless_record_names_the_doc(parser, tmp_path, mo
     assert "| round trip [ms] | 1.0 | <= 5 |" in (tmp_path / "docs" / "benchmarks.md").read_text()
     assert main(["bench", "link", "--record", "notes.md"]) == 0 and (tmp_path / "notes.md").is_file()
     assert f"recorded in {bench.DEFAULT_OUT}" in capsys.readouterr().out
+
+
+def test_export_into_a_missing_folder_is_one_line(tmp_path, capsys):
+    out = tmp_path / "missing" / "dir" / "a.onnx"
+    from uavpatrol.models.shipped import ASSETS_DIR
+
+    assert main(["export", "--model", str(ASSETS_DIR / "uavpatrolnet.pt"), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"uavpatrol: error: --out {out}: folder {out.parent} does not exist; create it or give an "
+                   "--out in an existing folder\n")
+    assert not out.parent.exists()

@@ -34,8 +34,9 @@ def checked_out_path(out: Path) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
+    out = checked_out_path(Path(args.out))  # before importing torch: a wrong --out answers at once
     from uavpatrol.models.onnx_export import export_checkpoint
 
-    onnx_path, card_path, max_diff = export_checkpoint(Path(args.model), checked_out_path(Path(args.out)))
+    onnx_path, card_path, max_diff = export_checkpoint(Path(args.model), out)
     print(f"wrote {onnx_path} and {card_path} (ONNX Runtime vs PyTorch: max |diff| {max_diff:.2e})")
     return 0
