@@ -33,3 +33,11 @@ def test_port_zero_prints_the_port_the_page_is_served_on():
     finally:
         process.terminate()
         process.wait(timeout=30)
+
+
+def test_the_page_offers_the_shipped_model_unless_models_are_given():
+    from uavpatrol.cli.station import offered_models
+    from uavpatrol.models.shipped import DEFAULT_MODEL
+
+    assert offered_models(None) == ("oracle", str(DEFAULT_MODEL))
+    assert offered_models(["a.onnx", "runs/b"]) == ("oracle", "a.onnx", "runs/b")

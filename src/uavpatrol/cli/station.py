@@ -19,7 +19,8 @@ def register(subparsers) -> None:
     p.add_argument("--world", action="append", default=None, metavar="SEED_OR_FILE",
                    help="world offered for simulated patrols, and shown as the map (repeatable; default 0)")
     p.add_argument("--model", action="append", default=None, metavar="RUN_OR_FILE",
-                   help="model offered for simulated patrols besides the simulator-truth 'oracle' (repeatable)")
+                   help="model offered for simulated patrols besides the simulator-truth 'oracle' (repeatable; "
+                        "default: the shipped model)")
     p.add_argument("--map-image", default=None, help="show this orthophoto or map image instead of the world's map")
     p.add_argument("--map-extent", default=None, metavar="WEST,SOUTH,EAST,NORTH",
                    help="world extent of --map-image in metres")
@@ -41,6 +42,14 @@ def _floats(text: str, count: int, option: str) -> tuple[float, ...]:
     return values
 
 
+def offered_models(given) -> tuple[str, ...]:
+    """The models the page offers: the simulator-truth 'oracle', then the --model ones, or
+    without any the shipped model (where it is present)."""
+    from uavpatrol.models.shipped import DEFAULT_MODEL
+
+    return ("oracle", *(given or ([str(DEFAULT_MODEL)] if DEFAULT_MODEL.is_file() else [])))
+
+
 def run(args) -> int:
     from uavpatrol.station.launch import StationConfig, build_station, listening_socket, serve_socket
 
@@ -48,7 +57,7 @@ def run(args) -> int:
     config = StationConfig(host=args.host, port=args.port, token=args.token,
                            position_uncertainty_m=args.position_uncertainty_m,
                            worlds=tuple(int(w) if w.isdigit() else w for w in worlds),
-                           models=("oracle", *(args.model or ())))
+                           models=offered_models(args.model))
     sock = listening_socket(config.host, config.port, config.token)  # a busy port fails before the map is drawn
     from uavpatrol.station.maps import map_from_image, map_from_tiles
     from uavpatrol.station.simulated import SimulatedPatrols
