@@ -14,8 +14,8 @@ from uavpatrol.errors import UserError
 
 DEFAULT_OUT = "runs/bench/benchmarks.md"
 RECORD_DOC = "docs/benchmarks.md"
-NEEDS_TRAINING = ("control", "infer", "train")
-"""Benchmarks that time or export PyTorch models: they need the training extra."""
+NEEDS_TRAINING = {"control": ("torch", "onnx"), "infer": ("torch", "onnx"), "train": ("torch",)}
+"""Benchmarks that time or export PyTorch models -> the modules of the training extra they import."""
 
 
 def available() -> list[str]:
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"unknown benchmark(s) {', '.join(unknown)}; choose from {', '.join(available())}")
     for name in names:
         if name in NEEDS_TRAINING:
-            require_training_extra(f"uavpatrol bench {name}")
+            require_training_extra(f"uavpatrol bench {name}", NEEDS_TRAINING[name])
     target = args.record or args.out
     for name in names:
         module = importlib.import_module(f"uavpatrol.bench.{name}")
