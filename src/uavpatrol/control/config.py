@@ -114,19 +114,21 @@ class ControllerConfig:
     ~20 m before the junction, which cuts the corner (docs/controller.md)."""
     turn_hold_s: float = 12.0
     """For this long [s] after a map instruction's turn has reached the heading the
-    instruction gives (``yaw_rad``; a plain left/right gives none), the branch closest to
-    that heading is followed, steered at most ``turn_hold_rad`` away from it (0: no hold), so
-    that a neighbouring branch or a wide road beside a narrow path is not taken for the road
+    instruction gives (``yaw_rad``; a plain left/right gives none), the instructed branch is
+    held: the candidate closest to the branch's heading where the drone is (the 15 m chord
+    of its line on the map, :mod:`uavpatrol.control.branch`) is followed, steered at most
+    ``turn_hold_rad`` away from it (0: no hold), so that a neighbouring branch or a wide road
+    beside a narrow path is not taken for the road; past the line's far end the hold ends
     (docs/controller.md)."""
     turn_hold_rad: float = math.radians(10)
-    """Largest angle [rad] the drone is steered away from the held heading."""
+    """Largest angle [rad] the drone is steered away from the held branch's heading."""
     turn_hold_line_gain_mps_per_m: float = 0.2
-    """While a turn's heading is held (``turn_hold_s``), sideways speed [m/s] per metre the
-    instructed line (through the map instruction's point along its heading) lies aside of the
-    (noisy, GPS) position, added to the translation command (0: none): the user's point and
-    heading say where the new road runs (docs/controller.md)."""
+    """While a branch is held (``turn_hold_s``), sideways speed [m/s] per metre the branch's
+    line (the instruction's ``path_m``, else the line through its point along its heading)
+    lies aside of the (noisy, GPS) position, added to the translation command (0: none): the
+    user's map says where the new road runs (docs/controller.md)."""
     turn_hold_translation_weight: float = 0.0
-    """Weight [0-1] of the network's translation while a turn's heading is held; 0: the
+    """Weight [0-1] of the network's translation while a branch is held; 0: the
     sideways command is the line's alone (``turn_hold_line_gain_mps_per_m``), since past a
     shallow fork the network's translation points at the wide road beside the path. Set 1 when
     your map points are rough (docs/flying-safely.md, docs/controller.md)."""

@@ -10,14 +10,15 @@ Per control period (10 Hz) while patrolling:
    map instruction's turn waits for its point (``map_turn_lead_m`` ahead), then is
    committed to, into the branch shown or, if none is, towards the instruction's heading,
    until within ``turn_commit_done_rad`` of it; for ``turn_hold_s`` afterwards the
-   candidate nearest that heading is followed, at most ``turn_hold_rad`` away from it
-   (for an instruction that gives a heading, not a plain left/right);
+   branch is held (for an instruction that gives a heading, not a plain left/right): the
+   candidate nearest the branch's heading where the drone is (its line on the map,
+   :mod:`uavpatrol.control.branch`) is followed, at most ``turn_hold_rad`` away from it;
 3. commands: yaw rate = ``yaw_gain_per_s`` (``turn_yaw_gain_per_s`` during a committed
    turn) x the chosen direction's angle; forward speed from the chosen run's mean density
    (slow when unsure; at most ``turn_speed_mps`` in a turn), low-passed 0.9
    old + 0.1 new; lateral speed = ``lateral_gain_mps`` x the predicted translation (while a
-   turn's heading is held: x ``turn_hold_translation_weight``, plus
-   ``turn_hold_line_gain_mps_per_m`` x how far the instruction's line lies aside of the
+   branch is held: x ``turn_hold_translation_weight``, plus
+   ``turn_hold_line_gain_mps_per_m`` x how far the branch's line lies aside of the
    GPS fix); then bounded accelerations and the speed
    limits (:mod:`uavpatrol.control.safety`).
 
