@@ -17,6 +17,7 @@ import numpy as np
 from uavpatrol.geometry import conventions
 from uavpatrol.geometry.homography import apply_homography
 from uavpatrol.geometry.view import view_ahead_of_navigator
+from uavpatrol.sim.photometric import motion_blur_kernel
 from uavpatrol.video import VideoWriter
 
 
@@ -80,11 +81,15 @@ class Footage:
 def render(frames: int = 60, width_px: int = 640, height_px: int = 360, walk_heading_deg: float = 20.0,
            speed_px: float = 1.2, camera_turn_deg: float = 0.15, camera_drift_px=(0.8, -0.5),
            box_size_px: int = 15, seed: int = 0, exposure_swing: float = 0.0,
-           black_frames: tuple[int, int] | None = None, navigator_start=None) -> Footage:
+           black_frames: tuple[int, int] | None = None, navigator_start=None, navigator_turn_deg: float = 0.0,
+           blur_from: tuple[int, float, float] | None = None) -> Footage:
     """Footage of a navigator walking straight at ``walk_heading_deg`` (left of image-up in
     the first frame) at ``speed_px`` ground px per frame, seen by a camera that drifts and
     turns. ``exposure_swing``: relative brightness change, sinusoidal over the clip;
-    ``black_frames``: ``(first, last)`` frames rendered black."""
+    ``black_frames``: ``(first, last)`` frames rendered black; ``navigator_turn_deg``: the
+    navigator turns on the spot by this much each frame (counter-clockwise in the image),
+    still walking at ``walk_heading_deg``; ``blur_from``: ``(first frame, length [px],
+    angle [deg])`` of a motion blur on every frame from the first on."""
     texture = ground_texture(max(width_px, height_px) * 2 + 200, seed)
     sprite, alpha = navigator_sprite(box_size_px)
     start = np.array(navigator_start if navigator_start is not None else (width_px / 2, height_px * 0.75))
@@ -105,7 +110,7 @@ def render(frames: int = 60, width_px: int = 640, height_px: int = 360, walk_hea
         navigator = apply_homography(np.linalg.inv(ground_from_frame), ground_centre)
         # Sprite: rotated with the camera (the navigator keeps its ground heading).
         half = (box_size_px - 1) / 2
-        affine = cv2.getRotationMatrix2D((half, half), math.degrees(angle), 1.0)
+        affine = cv2.getRotationMatrix2D((half, half), math.degrees(angle) + navigator_turn_deg * k, 1.0)
         affine[:, 2] += navigator - half
         layer = cv2.warpAffine(sprite, affine, (width_px, height_px), flags=cv2.INTER_LINEAR)
         mask = cv2.warpAffine(alpha, affine, (width_px, height_px), flags=cv2.INTER_LINEAR)[..., None]
@@ -113,6 +118,8 @@ def render(frames: int = 60, width_px: int = 640, height_px: int = 360, walk_hea
         if exposure_swing:
             frame = frame * (1 + exposure_swing * math.sin(2 * math.pi * k / frames))
         frame = np.clip(frame, 0, 255).astype(np.uint8)
+        if blur_from and k >= blur_from[0]:
+            frame = cv2.filter2D(frame, -1, motion_blur_kernel(blur_from[1], math.radians(blur_from[2])))
         if black_frames and black_frames[0] <= k <= black_frames[1]:
             frame[:] = 0
         out.frames.append(frame)

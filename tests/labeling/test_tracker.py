@@ -1,7 +1,7 @@
 import cv2
 import numpy as np
 
-from uavpatrol.labeling.tracker import CsrtTracker, PatchTracker
+from uavpatrol.labeling.tracker import CsrtTracker, PatchTracker, PatchTrackerConfig
 
 from .synthetic import render
 
@@ -17,6 +17,26 @@ def test_patch_tracker_follows_the_navigator_to_a_tenth_of_a_pixel():
         errors.append(np.hypot(*(np.asarray(result.centre) - footage.centres[k])))
         assert result.score > 0.8
     assert max(errors) < 0.2, max(errors)
+
+
+def track(footage, config):
+    tracker = PatchTracker(config)
+    grays = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in footage.frames]
+    tracker.start(grays[0], footage.box(0))
+    return [tracker.update(g, h) for g, h in zip(grays[1:], footage.into_previous[1:])]
+
+
+def test_a_walker_turning_through_motion_blur_is_held_by_the_turned_key():
+    """A weaving walker turns 1.5 deg a frame while every frame from the third on is blurred
+    (8 px at 45 deg), so the key cannot be re-taken: 45 deg of turn in 30 frames."""
+    footage = render(frames=31, walk_heading_deg=10, speed_px=1.0, box_size_px=21, seed=3,
+                     navigator_turn_deg=1.5, blur_from=(3, 8.0, 45.0))
+    turned = track(footage, PatchTrackerConfig())
+    assert all(r.centre is not None and r.score >= 0.85 for r in turned)
+    errors = [np.hypot(*(np.asarray(r.centre) - footage.centres[k + 1])) for k, r in enumerate(turned)]
+    assert max(errors) < 0.1, max(errors)
+    unturned = track(footage, PatchTrackerConfig(turn_step_deg=0.0))
+    assert unturned[-1].centre is None and "correlation below 0.75" in unturned[-1].reason
 
 
 def test_patch_tracker_reports_a_navigator_leaving_the_frame():

@@ -11,6 +11,7 @@ Two trackers share one small interface (:meth:`start`, :meth:`update`, :meth:`re
   moves about 1 px per frame, so the window is tiny and the search costs well under a
   millisecond; the correlation is insensitive to exposure (gain and offset) changes.
   The peak is refined by ECC alignment against a key patch (see :class:`PatchTracker`).
+  While the key cannot be re-taken (blur, glare), it is turned with the walker.
 
 Centres are ``(u, v)`` pixels in OpenCV's convention (pixel centres at integers).
 """
@@ -72,6 +73,11 @@ class PatchTrackerConfig:
     key matches below ``refresh_score`` (:func:`blur_bank`; empty: none). A blurred key that
     matches better than the sharp one by ``blur_margin`` marks the frame as blurred: its
     position comes from that match, and the key is not re-taken from it.
+    ``turn_step_deg``: while the key matches below ``refresh_score``, the key turned by
+    this many degrees either way (twice as far, too) is tried each frame and the best kept,
+    so that a walker turning or weaving through a blurred stretch, where the key cannot be
+    re-taken, still matches its key (12 deg of turn take a sharp key's correlation from 1
+    to about 0.6; 0: never turned).
     ``max_uncertain_frames``: after this many frames in a row below ``keep_score`` the
     navigator counts as lost (a weak peak on the ground where they were is not them)."""
 
@@ -83,6 +89,7 @@ class PatchTrackerConfig:
     refresh_score: float = 0.9
     blur_lengths_px: tuple[float, ...] = (4.0, 8.0, 12.0, 16.0)
     blur_margin: float = 0.02
+    turn_step_deg: float = 3.0
     max_uncertain_frames: int = 10
 
     def __post_init__(self):
@@ -91,6 +98,8 @@ class PatchTrackerConfig:
         if not -1.0 < self.min_score <= self.keep_score <= self.refresh_score <= 1.0:
             raise ValueError("need -1 < min_score <= keep_score <= refresh_score <= 1, got "
                              f"{self.min_score}, {self.keep_score}, {self.refresh_score}")
+        if not 0.0 <= self.turn_step_deg <= 45.0:
+            raise ValueError(f"turn step must lie in [0, 45] deg, got {self.turn_step_deg}")
 
 
 BLUR_ANGLES_DEG = (0.0, 45.0, 90.0, 135.0)
@@ -124,7 +133,9 @@ class PatchTracker:
     that sub-pixel errors do not add up from frame to frame: the integer correlation peak
     is refined by ECC (enhanced correlation coefficient) alignment, which has no bias
     towards whole pixels. The key patch is re-taken when the correlation drops (the
-    navigator turned or the light changed).
+    navigator turned or the light changed). The key is cut from a *key context*, the key
+    frame around the navigator with a margin, so that it can be turned and blurred without
+    borders of its own.
     """
 
     def __init__(self, config: PatchTrackerConfig = PatchTrackerConfig()):
@@ -138,12 +149,59 @@ class PatchTracker:
         _, _, w, h = box
         self._size = (max(3, int(round(w))) | 1, max(3, int(round(h))) | 1)
         self._centre = box_centre(box)
-        self._template = cv2.getRectSubPix(gray, self._size, self._centre)
-        self._sharpness = _sharpness(self._template)
-        self._blurred_keys = None
+        self._take_key(gray)
         self._uncertain = 0
         self._velocity = np.zeros(2)
         return self._centre
+
+    def _take_key(self, gray: np.ndarray) -> None:
+        """The key (and its context) from ``gray`` at the current centre, unturned."""
+        tw, th = self._size
+        blur = max(self.config.blur_lengths_px, default=0.0)
+        self._margin = int(math.ceil(math.hypot(tw, th) / 2 - min(tw, th) / 2 + blur / 2)) + 1
+        self._context = cv2.getRectSubPix(gray, (tw + 2 * self._margin, th + 2 * self._margin), self._centre)
+        self._template = self._context[self._margin:self._margin + th, self._margin:self._margin + tw].copy()
+        self._turned_context, self._angle_deg = self._context, 0.0
+        self._sharpness = _sharpness(self._template)
+        self._blurred_keys = None
+
+    def _turned(self, angle_deg: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(context, key)`` of the key context turned by ``angle_deg`` (counter-clockwise in the image)."""
+        if angle_deg == 0.0:
+            context = self._context
+        else:
+            ch, cw = self._context.shape
+            rotation = cv2.getRotationMatrix2D(((cw - 1) / 2.0, (ch - 1) / 2.0), angle_deg, 1.0)
+            context = cv2.warpAffine(self._context, rotation, (cw, ch), flags=cv2.INTER_LINEAR,
+                                     borderMode=cv2.BORDER_REPLICATE)
+        tw, th = self._size
+        return context, context[self._margin:self._margin + th, self._margin:self._margin + tw]
+
+    def _blurred_key(self, context: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+        """The key of a (turned) key context seen through a motion-blur ``kernel``."""
+        tw, th = self._size
+        m = self._margin
+        blurred = cv2.filter2D(context, -1, kernel, borderType=cv2.BORDER_REPLICATE)
+        return np.ascontiguousarray(blurred[m:m + th, m:m + tw])
+
+    def _turn_key(self, window, match, kernel):
+        """Try the key turned by one and two :attr:`turn_step_deg` either way, blurred by
+        ``kernel`` (None: sharp) as the current best ``match = (score, px, py, template)``
+        is; keep the best turn. Returns the match then in use."""
+        step = self.config.turn_step_deg
+        best = None
+        for angle in (self._angle_deg + k * step for k in (-2, -1, 1, 2)):
+            context, key = self._turned(angle)
+            template = np.ascontiguousarray(key) if kernel is None else self._blurred_key(context, kernel)
+            response = cv2.matchTemplate(window, template, cv2.TM_CCOEFF_NORMED)
+            _, score, _, (tx, ty) = cv2.minMaxLoc(response)
+            if np.isfinite(score) and score > max(match[0], -1.0 if best is None else best[0]):
+                best = (float(score), tx, ty, template, angle, context, key)
+        if best is None:
+            return match
+        score, px, py, template, self._angle_deg, self._turned_context, key = best
+        self._template, self._blurred_keys = np.ascontiguousarray(key), None
+        return score, px, py, (self._template if kernel is None else template)
 
     def update(self, gray: np.ndarray, previous_from_current=None) -> TrackResult:
         """Find the navigator in ``gray``. ``previous_from_current``: the 3x3 homography mapping
@@ -165,10 +223,15 @@ class PatchTracker:
         response = cv2.matchTemplate(window, self._template, cv2.TM_CCOEFF_NORMED)
         _, score, _, (px, py) = cv2.minMaxLoc(response)
         template = self._template
-        if not score >= self.config.refresh_score and self.config.blur_lengths_px:
-            blurred = self._blurred_match(window)
-            if blurred[0] > score + self.config.blur_margin:
-                score, px, py, template = blurred
+        if not score >= self.config.refresh_score:
+            kernel = None
+            if self.config.blur_lengths_px:
+                blurred = self._blurred_match(window)
+                if blurred[0] > score + self.config.blur_margin:
+                    score, px, py, template, kernel = blurred
+            if self.config.turn_step_deg > 0:
+                score, px, py, template = self._turn_key(window, (score, px, py, template), kernel)
+            if template is not self._template or kernel is not None:
                 response = cv2.matchTemplate(window, template, cv2.TM_CCOEFF_NORMED)
         if not np.isfinite(score) or score < self.config.min_score:
             return TrackResult(None, float(score if np.isfinite(score) else 0.0),
@@ -195,7 +258,7 @@ class PatchTracker:
             sharpness = _sharpness(patch)
             if score >= self.config.keep_score or (sharpness >= self._sharpness
                                                     and jump <= self.config.max_uncertain_jump_px / 2):
-                self._template, self._sharpness, self._blurred_keys = patch, sharpness, None
+                self._take_key(gray)
         return TrackResult(self._centre, float(score))
 
     def restart(self, gray: np.ndarray, box) -> tuple[float, float]:
@@ -208,17 +271,17 @@ class PatchTracker:
         return self._template
 
     def _blurred_match(self, window):
-        """The best match of the key blurred by each kernel of :func:`blur_bank`:
-        ``(score, px, py, template)``; a motion-blurred frame matches its own blur."""
+        """The best match of the (turned) key blurred by each kernel of :func:`blur_bank`:
+        ``(score, px, py, template, kernel)``; a motion-blurred frame matches its own blur."""
         if self._blurred_keys is None:
-            self._blurred_keys = [cv2.filter2D(self._template, -1, kernel, borderType=cv2.BORDER_REPLICATE)
+            self._blurred_keys = [(self._blurred_key(self._turned_context, kernel), kernel)
                                   for kernel in blur_bank(self.config.blur_lengths_px)]
-        best = (-1.0, 0, 0, None)
-        for template in self._blurred_keys:
+        best = (-1.0, 0, 0, None, None)
+        for template, kernel in self._blurred_keys:
             response = cv2.matchTemplate(window, template, cv2.TM_CCOEFF_NORMED)
             _, score, _, (px, py) = cv2.minMaxLoc(response)
             if np.isfinite(score) and score > best[0]:
-                best = (float(score), px, py, template)
+                best = (float(score), px, py, template, kernel)
         return best
 
     def _refine(self, window, response, px: int, py: int, score: float, template) -> tuple[float, float, float]:
