@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from uavpatrol.geometry.homography import homography_distance_px
-from uavpatrol.labeling.matching import FlowConfig, FlowMatcher, SiftMatcher, box_mask, scale_matrix
+from uavpatrol.labeling.matching import FlowConfig, FlowMatcher, SiftMatcher, box_mask, grid_corners, scale_matrix
 from uavpatrol.video import read_frames
 
 from .synthetic import render
@@ -60,3 +60,21 @@ def test_box_mask_blanks_the_grown_box():
     mask = box_mask((100, 100), (40, 40, 10, 10), margin=0.5)
     assert mask[35:55, 35:55].max() == 0
     assert mask[34, 34] == 255 and mask[55, 55] == 255
+
+
+def test_grid_corners_cover_every_cell_where_the_strongest_corners_crowd_on_one_side():
+    """Real aerial frames: strong corners (roofs) on one side, faint texture (a car park) on
+    the other. Corners by strength alone all fall on the strong side; the grid spreads them."""
+    rng = np.random.default_rng(0)
+    texture = cv2.GaussianBlur(rng.integers(0, 255, (120, 160), dtype=np.uint8), (0, 0), 1.5).astype(np.float32)
+    image = texture.copy()
+    image[:, 80:] = 128 + (texture[:, 80:] - 128) * 0.2  # the right half at a fifth of the contrast
+    image = image.astype(np.uint8)
+    mask = np.full(image.shape, 255, np.uint8)
+    mask[50:70, 20:40] = 0
+    strongest = grid_corners(image, mask, 64, 1).reshape(-1, 2)
+    assert len(strongest) == 64 and strongest[:, 0].max() < 80
+    spread = grid_corners(image, mask, 64, 4).reshape(-1, 2)
+    cells = {(int(v // 30), int(u // 40)) for u, v in spread}
+    assert len(spread) == 64 and cells == {(i, j) for i in range(4) for j in range(4)}
+    assert not np.any((spread[:, 0] >= 20) & (spread[:, 0] < 40) & (spread[:, 1] >= 50) & (spread[:, 1] < 70))
