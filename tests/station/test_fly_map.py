@@ -11,7 +11,7 @@ from uavpatrol.errors import UserError
 
 
 def args(**given):
-    return SimpleNamespace(**{"map_image": None, "map_extent": None, **given})
+    return SimpleNamespace(**{"map_image": None, "map_extent": None, "map_gsd": None, "map_tiles": None, **given})
 
 
 def test_an_orthophoto_over_its_extent_is_the_map(tmp_path):
@@ -27,7 +27,7 @@ def test_an_orthophoto_over_its_extent_is_the_map(tmp_path):
 
 
 @pytest.mark.parametrize("given,message", [
-    (dict(map_image="x.png"), "go together"), (dict(map_extent="0,0,1,1"), "go together"),
+    (dict(map_image="x.png"), "--geo-origin"), (dict(map_extent="0,0,1,1"), "give the image too"),
     (dict(map_image="x.png", map_extent="0,0,1"), "4 comma-separated numbers"),
     (dict(map_image="missing.png", map_extent="0,0,10,10"), "does not exist"),
 ])

@@ -22,10 +22,15 @@ def register(subparsers) -> None:
     p.add_argument("--world", help="world seed or road file (.osm, .geojson, ...): needed by --model oracle, and the "
                                    "station's map (a real flight's roads from an OSM file)")
     p.add_argument("--map-image", metavar="FILE",
-                   help="the station's map for a real flight: a north-up orthophoto or map (PNG / JPEG) covering "
-                        "--map-extent, offline")
+                   help="the station's map for a real flight, offline: a GeoTIFF (placed by its georeference), "
+                        "or a north-up PNG / JPEG covering --map-extent or of --map-gsd")
     p.add_argument("--map-extent", metavar="WEST,SOUTH,EAST,NORTH",
                    help="what --map-image covers, in the flight's local metres (east / north of --geo-origin)")
+    p.add_argument("--map-gsd", type=float, metavar="M/PX",
+                   help="metres per pixel of a north-up --map-image centred on --geo-origin")
+    p.add_argument("--map-tiles", metavar="DIR|FILE.mbtiles",
+                   help="the station's map from offline tiles: a {z}/{x}/{y}.png folder or an MBTiles file "
+                        "(placed with --geo-origin or --world)")
     p.add_argument("--instructions", help="JSON instructions (a list, or a route.json): map instructions, and "
                    "phrases, buttons or instructions with a time_s [s of flight] to give them then")
     p.add_argument("--video", help="camera stream for mavlink/djiapp links (rtsp://, http://...mjpg, udp://, "
@@ -85,15 +90,14 @@ def _geo_origin(text, world):
     return GeoOrigin(*world.origin_lat_lon) if world is not None else None
 
 
-def station_map(args, world):
-    """The station's map: ``--map-image`` over ``--map-extent``, else the world's roads, else
-    None. UserError for a half-given or unreadable image."""
-    from uavpatrol.station.maps import map_from_image, map_from_world
+def station_map(args, world, origin=None):
+    """The station's map from ``--map-tiles``, ``--map-image`` (with ``--map-extent`` or
+    ``--map-gsd``, or a GeoTIFF), else the world's roads, else None
+    (:func:`uavpatrol.station.maps.flight_map`). UserError for a half-given or unreadable map."""
+    from uavpatrol.station.maps import flight_map
 
-    if args.map_image or args.map_extent:
-        if not (args.map_image and args.map_extent):
-            raise UserError("--map-image and --map-extent WEST,SOUTH,EAST,NORTH go together (the extent in the "
-                            "flight's local metres)")
+    extent = None
+    if args.map_extent is not None:
         try:
             extent = tuple(float(v) for v in args.map_extent.split(","))
         except ValueError:
@@ -101,8 +105,7 @@ def station_map(args, world):
         if len(extent) != 4:
             raise UserError(f"--map-extent needs 4 comma-separated numbers WEST,SOUTH,EAST,NORTH, got "
                             f"{args.map_extent!r}")
-        return map_from_image(args.map_image, extent)
-    return map_from_world(world) if world is not None else None
+    return flight_map(args.map_image, extent, args.map_gsd, args.map_tiles, origin, world)
 
 
 def _station_config(args):
@@ -150,7 +153,7 @@ def run(args) -> int:
 
         world = load_world(int(args.world) if args.world.isdigit() else args.world)
     origin = _geo_origin(args.geo_origin, world)
-    map_view = station_map(args, world) if station_config is not None else None
+    map_view = station_map(args, world, origin) if station_config is not None else None
     geofence = load_geofence(args.geofence, origin) if args.geofence else None
     base = load_controller_config(args.controller) if args.controller else ControllerConfig()
     controller = safety_limits(base, args.max_speed, args.max_distance, args.low_battery, geofence)

@@ -3,6 +3,7 @@
 Routes
     ``/``                    the page (static/index.html); ``/static/...`` its script and style
     ``/map``                 the current map image (see :mod:`uavpatrol.station.maps`)
+    ``/tiles/{z}/{x}/{y}``   a tile of the current map's offline tiles (a folder or MBTiles)
     ``/api/state``           GET: the flight snapshot as JSON (watching needs no token)
     ``/api/control``         POST: one control message, same JSON as over the WebSocket;
                              ``Authorization: Bearer TOKEN`` when a token is configured
@@ -72,6 +73,16 @@ def build_app(hub: Hub) -> Starlette:
             return Response("no map image: the station has no world or map image loaded", 404)
         return Response(view.image, media_type=view.media_type, headers={"Cache-Control": "max-age=3600"})
 
+    def tile(request: Request) -> Response:  # sync: Starlette runs it in a thread (file / SQLite reads)
+        view = hub.mission.map
+        if view is None or view.tiles is None:
+            return Response("no offline tiles: the station was started without --map-tiles", 404)
+        p = request.path_params
+        found = view.tiles.tile(p["z"], p["x"], p["y"])
+        if found is None:
+            return Response(f"no tile {p['z']}/{p['x']}/{p['y']} in {view.name}", 404)
+        return Response(found[0], media_type=found[1], headers={"Cache-Control": "max-age=3600"})
+
     async def state(request: Request) -> Response:
         return JSONResponse({"session": hub.mission.session_view(), "instructions": hub.mission.instruction_views(),
                              **hub.flight.snapshot()})
@@ -107,6 +118,7 @@ def build_app(hub: Hub) -> Starlette:
     app = Starlette(routes=[
         Route("/", index),
         Route("/map", map_image),
+        Route("/tiles/{z:int}/{x:int}/{y:int}", tile),
         Route("/api/state", state),
         Route("/api/control", control, methods=["POST"]),
         WebSocketRoute("/ws", hub.serve),

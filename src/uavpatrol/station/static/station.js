@@ -24,7 +24,7 @@ const station = {
   track: { xy: new Float64Array(2 * 4096), size: 0 },
   history: [],   // [time_s, direction, translation]
   scores: [],    // [direction score, translation score], one per 10 Hz step (simulated patrols)
-  metrics: { connects: 0, frames: 0, inputLatencies: [], frameTimes: [], rtts: [] },
+  metrics: { connects: 0, frames: 0, lastFrameIndex: -1, inputLatencies: [], frameTimes: [], rtts: [] },
   heard: { telemetryMs: null, frameMs: null },   // page clock when the last of each arrived
   overlay: { home: null, scaleBar: null },       // what the map overlay drew last (for tests)
   ws: null,
@@ -96,7 +96,8 @@ function loadMap(map) {
   station.state.map = map;
   mapImage = null; mapInverse = null;
   $("map-note").textContent = map.kind === "none" ? "no map: the track is drawn on a grid" :
-    map.kind === "tiles" ? `online tiles from ${map.name}` : `map: ${map.name}`;
+    map.kind === "tiles" ? (map.offline ? `offline tiles: ${map.name}` : `online tiles from ${map.name}`) :
+    `map: ${map.name}`;
   if (map.kind === "image") {
     mapInverse = invertAffine(map.affine);
     const img = new Image();
@@ -138,14 +139,16 @@ function drawGrid(ctx) {
   ctx.fillStyle = "#889"; ctx.fillText(`grid ${stepM} m`, 8, 14);
 }
 
-// Online tiles (only when the station was given a tile URL): local tangent plane around the
-// origin -> WGS84 -> Web Mercator tile pixels.
+// Tiles (online from a configured tile URL, or offline from the station's own /tiles): local
+// tangent plane around the origin -> WGS84 -> Web Mercator tile pixels. Offline tiles exist
+// only at their zooms: the nearest one is drawn, scaled.
 const tileCache = new Map();
 const EARTH_RADIUS_M = 6378137;
 function drawTiles(ctx, m) {
   const lat0 = m.origin_lat_deg * Math.PI / 180;
   const metresPerDegLat = Math.PI * EARTH_RADIUS_M / 180, metresPerDegLon = metresPerDegLat * Math.cos(lat0);
-  const z = Math.max(0, Math.min(19, Math.round(Math.log2(view.scale * 2 * Math.PI * EARTH_RADIUS_M * Math.cos(lat0) / 256))));
+  const zBest = Math.round(Math.log2(view.scale * 2 * Math.PI * EARTH_RADIUS_M * Math.cos(lat0) / 256));
+  const z = Math.max(m.min_zoom ?? 0, Math.min(m.max_zoom ?? 19, zBest));
   const n = Math.pow(2, z);
   const tileOf = (x, y) => {
     const lat = m.origin_lat_deg + y / metresPerDegLat, lon = m.origin_lon_deg + x / metresPerDegLon;
@@ -158,6 +161,10 @@ function drawTiles(ctx, m) {
   };
   const [wx0, wy1] = toWorld(0, 0), [wx1, wy0] = toWorld(view.width, view.height);
   const [tx0, ty0] = tileOf(wx0, wy1), [tx1, ty1] = tileOf(wx1, wy0);
+  if ((Math.floor(tx1) - Math.floor(tx0) + 1) * (Math.floor(ty1) - Math.floor(ty0) + 1) > 1024) {
+    drawGrid(ctx); // zoomed far out of the offline tiles' zooms: not thousands of tiny tiles
+    return;
+  }
   for (let tx = Math.floor(tx0); tx <= Math.floor(tx1); tx++) {
     for (let ty = Math.floor(ty0); ty <= Math.floor(ty1); ty++) {
       if (tx < 0 || ty < 0 || tx >= n || ty >= n) continue;
@@ -670,6 +677,7 @@ function onFrame(buffer) {
     const now = performance.now(), times = station.metrics.frameTimes;
     times.push(now); while (times.length && times[0] < now - 2000) times.shift();
     station.metrics.frames++;
+    station.metrics.lastFrameIndex = new DataView(buffer).getUint32(4);
     $("camera-fps").textContent = `${times.length > 1 ? ((times.length - 1) / ((now - times[0]) / 1000)).toFixed(1) : "0.0"} fps`;
   }).catch(() => {}).finally(() => {
     decoding = false;
