@@ -6,9 +6,11 @@ import csv
 import math
 import threading
 
+import cv2
 import pytest
 
 from uavpatrol.cli.main import main
+from uavpatrol.labeling.first_box import propose_boxes
 from uavpatrol.labeling.evaluate import evaluate
 from uavpatrol.link.sim import SimLink
 from uavpatrol.policy.oracle import OraclePolicy, TelemetryOraclePolicy
@@ -52,6 +54,10 @@ def test_a_recorded_flight_behind_a_walker_labels_end_to_end(world, tmp_path):
     frames = list(csv.DictReader((tmp_path / "flight" / "frames.csv").open()))
     first = truth[round(float(frames[0]["source_time_s"]), 3)]  # the walker's box in the first recorded frame
     box = ",".join(first[c] for c in ("box_x", "box_y", "box_w", "box_h"))
+    # the first-box page would offer it too: its best proposal at the walker's size is the walker
+    gray = cv2.imread(str(tmp_path / "flight" / "frames" / "000000.jpg"), cv2.IMREAD_GRAYSCALE)
+    x, y, w, h = propose_boxes(gray, float(first["box_w"]))[0]
+    assert math.dist((x + w / 2, y + h / 2), (float(first["navigator_x"]), float(first["navigator_y"]))) < 3.0
     assert main(["label", str(tmp_path / "flight" / "frames"), f"--box={box}", "--out", str(tmp_path / "labelled"),
                  "--quiet"]) == 0
     labels = list(csv.DictReader((tmp_path / "labelled" / "labels.csv").open()))
