@@ -147,6 +147,20 @@ def test_fly_map_options_choose_the_source(tmp_path):
     assert station_map(args(map_tiles=str(tmp_path / "area.mbtiles")), None, origin).view()["offline"] is True
 
 
+def test_the_station_command_takes_offline_tiles_around_its_map_origin(tmp_path):
+    from uavpatrol.cli.station import chosen_map
+
+    write_mbtiles(tmp_path / "area.mbtiles", [(17, 1, 1)])
+    given = dict(map_image=None, map_extent=None, tile_url=None, map_tiles=str(tmp_path / "area.mbtiles"))
+    view = chosen_map(SimpleNamespace(**given, map_origin="47.0,8.0"))
+    assert (view.view()["offline"], view.origin_lat_deg, view.origin_lon_deg) == (True, 47.0, 8.0)
+    with pytest.raises(UserError, match="--map-tiles needs --map-origin"):
+        chosen_map(SimpleNamespace(**given, map_origin=None))
+    with pytest.raises(UserError, match="not both"):
+        chosen_map(SimpleNamespace(**{**given, "tile_url": "https://t.example/{z}/{x}/{y}.png"}, map_origin="47,8"))
+    assert chosen_map(SimpleNamespace(**{**given, "map_tiles": None}, map_origin=None)) is None  # the world's map
+
+
 def render_tiles(world, origin: GeoOrigin, folder, zoom: int, radius_m: float) -> int:
     """World ``world``'s ground as {zoom}/{x}/{y}.png tiles around ``origin``: what a tile
     downloader leaves for an area. Returns the number of tiles."""

@@ -26,6 +26,9 @@ def register(subparsers) -> None:
                    help="world extent of --map-image in metres")
     p.add_argument("--tile-url", default=None,
                    help="online map tiles, e.g. https://tile.example.org/{z}/{x}/{y}.png (needs --map-origin)")
+    p.add_argument("--map-tiles", default=None, metavar="DIR|FILE.mbtiles",
+                   help="offline map tiles: a {z}/{x}/{y}.png folder or an MBTiles file, served by the station "
+                        "itself (needs --map-origin)")
     p.add_argument("--map-origin", default=None, metavar="LAT,LON", help="WGS84 origin of the world frame for tiles")
     p.add_argument("--position-uncertainty-m", type=float, default=5.0,
                    help="radius [m] of the drone's position-uncertainty circle (default 5)")
@@ -50,6 +53,33 @@ def offered_models(given) -> tuple[str, ...]:
     return ("oracle", *(given or ([str(DEFAULT_MODEL)] if DEFAULT_MODEL.is_file() else [])))
 
 
+def chosen_map(args):
+    """The map the options name (``--map-image``, ``--map-tiles``, ``--tile-url``), or None
+    for the first world's. UserError for a missing extent or origin."""
+    from uavpatrol.link.geo import GeoOrigin
+    from uavpatrol.station.maps import map_from_image, map_from_tile_source, map_from_tiles, open_tile_source
+
+    if args.map_image:
+        if not args.map_extent:
+            raise UserError("--map-image needs --map-extent WEST,SOUTH,EAST,NORTH (metres of the world frame)")
+        return map_from_image(args.map_image, _floats(args.map_extent, 4, "--map-extent"))
+    if args.map_tiles and args.tile_url:
+        raise UserError("give --map-tiles (offline) or --tile-url (online), not both")
+    if args.map_tiles or args.tile_url:
+        option = "--map-tiles" if args.map_tiles else "--tile-url"
+        if not args.map_origin:
+            raise UserError(f"{option} needs --map-origin LAT,LON (the WGS84 point at world x = y = 0)")
+        lat, lon = _floats(args.map_origin, 2, "--map-origin")
+        if args.tile_url:
+            return map_from_tiles(args.tile_url, lat, lon)
+        try:
+            origin = GeoOrigin(lat, lon)
+        except ValueError as exc:
+            raise UserError(f"--map-origin: {exc}") from None
+        return map_from_tile_source(open_tile_source(args.map_tiles), origin)
+    return None
+
+
 def run(args) -> int:
     from uavpatrol.station.launch import StationConfig, build_station, listening_socket, serve_socket
 
@@ -59,20 +89,10 @@ def run(args) -> int:
                            worlds=tuple(int(w) if w.isdigit() else w for w in worlds),
                            models=offered_models(args.model))
     sock = listening_socket(config.host, config.port, config.token)  # a busy port fails before the map is drawn
-    from uavpatrol.station.maps import map_from_image, map_from_tiles
     from uavpatrol.station.simulated import SimulatedPatrols
 
     patrols = SimulatedPatrols(models=config.models, worlds=config.worlds)
-    if args.map_image:
-        if not args.map_extent:
-            raise UserError("--map-image needs --map-extent WEST,SOUTH,EAST,NORTH (metres of the world frame)")
-        map_view = map_from_image(args.map_image, _floats(args.map_extent, 4, "--map-extent"))
-    elif args.tile_url:
-        if not args.map_origin:
-            raise UserError("--tile-url needs --map-origin LAT,LON (the WGS84 point at world x = y = 0)")
-        map_view = map_from_tiles(args.tile_url, *_floats(args.map_origin, 2, "--map-origin"))
-    else:
-        map_view = patrols.map_of(config.worlds[0])
+    map_view = chosen_map(args) or patrols.map_of(config.worlds[0])
     hub = build_station(config, map_view=map_view, patrol_starter=patrols.start)
     print(f"ground station on http://{args.host}:{sock.getsockname()[1]}/"
           + ("  (control needs the token)" if args.token else ""), flush=True)
