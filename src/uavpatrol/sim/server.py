@@ -290,6 +290,7 @@ class SimServer:
         self.walker: LeadWalker | None = None
         self.walker_truth: list[dict] = []
         """With a walker: per step, the exact label of its frame (:data:`WALKER_TRUTH_COLUMNS`)."""
+        self._last_truth = None
 
     def open(self) -> None:
         """Reset the env (the first reset of a world builds its ground tiles: seconds) and open
@@ -339,7 +340,7 @@ class SimServer:
     def _film_walker(self, state: "EnvState") -> np.ndarray:
         """The frame with the walker drawn in; its truth row, labelled once the next step is known."""
         pose, navigator = self.env.pose, self.walker.state
-        if self.walker_truth:
+        if self._last_truth is not None:
             self._label_last_truth(navigator)
         truth = frame_truth(self.env.intrinsics, self.env.world.roads, self.steps, state.time_s, pose, navigator)
         self._last_truth = truth
