@@ -9,14 +9,13 @@ import pytest
 
 from uavpatrol.data.augment import AugmentConfig, augment, augment_with_branches
 from uavpatrol.data.batches import LabeledViews
-from uavpatrol.data.branch_targets import (
-    BRANCHES_FILE, MAX_BRANCHES, branch_rows, parse_branches, read_branches, write_branches,
-)
+from uavpatrol.data.branch_targets import BRANCHES_FILE, MAX_BRANCHES, parse_branches, read_branches
 from uavpatrol.data.dataset import load_recording
 from uavpatrol.data.synthetic import write_recording
 from uavpatrol.errors import UserError
 from uavpatrol.geometry.camera import CameraIntrinsics
 from uavpatrol.sim.roads import Road, RoadNetwork
+from uavpatrol.workflow.junction_branches import branch_rows, write_branches
 
 CAMERA = CameraIntrinsics.from_hfov(1920, 1080, 70.0)
 

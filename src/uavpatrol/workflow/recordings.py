@@ -123,7 +123,6 @@ def is_finished(root, spec: RecordingSpec) -> bool:
 
 def record(spec: RecordingSpec, root) -> dict:
     """Film and label one recording under ``root`` (skipped if already finished)."""
-    from uavpatrol.data.branch_targets import write_branches
     from uavpatrol.labeling.pipeline import LabelConfig, label_video
     from uavpatrol.labeling.report import write_report
     from uavpatrol.labeling.truth import first_box, road_widths
@@ -133,6 +132,7 @@ def record(spec: RecordingSpec, root) -> dict:
     from uavpatrol.sim.photometric import PhotometricConfig
     from uavpatrol.sim.tracking_drone import LOOSE_TRACKING, TrackerConfig
     from uavpatrol.sim.world import load_world
+    from uavpatrol.workflow.junction_branches import write_branches
 
     folder = Path(root) / spec.name
     observation, labeled = folder / "observation", folder / "labeled"
