@@ -62,8 +62,10 @@ class PatchTrackerConfig:
     """``search_radius_px``: largest miss of the prediction searched [px, full resolution]
     without a camera-motion homography, ``predicted_radius_px`` with one (the navigator
     walks about 1 px per frame, so a good prediction misses by well under a pixel);
-    ``max_uncertain_jump_px``: a match below ``keep_score`` farther than this from the
-    prediction is not believed (blur can make a false peak), the prediction is kept;
+    ``max_uncertain_jump_px``: a match below ``keep_score``, or one of a turned key, farther
+    than this from the prediction is not believed (blur can make a false peak; a turned,
+    blurred key can match a stripe of road marking along its length), the prediction is
+    kept, with the correlation of the key as taken there;
     ``min_score``: lowest correlation (in ``(-1, 1)``) accepted as the navigator (motion
     blur can take a sharp patch's correlation down to 0.3; the small search window around
     the prediction keeps such matches safe); ``refresh_score``: below this correlation the
@@ -73,7 +75,7 @@ class PatchTrackerConfig:
     key matches below ``refresh_score`` (:func:`blur_bank`; empty: none). A blurred key that
     matches better than the sharp one by ``blur_margin`` marks the frame as blurred: its
     position comes from that match, and the key is not re-taken from it.
-    ``turn_step_deg``: while the key matches below ``refresh_score``, the key turned by
+    ``turn_step_deg``: while the key (sharp or blurred) matches below ``keep_score``, the key turned by
     this many degrees either way (twice as far, too) is tried each frame and the best kept,
     so that a walker turning or weaving through a blurred stretch, where the key cannot be
     re-taken, still matches its key (12 deg of turn take a sharp key's correlation from 1
@@ -160,8 +162,8 @@ class PatchTracker:
         blur = max(self.config.blur_lengths_px, default=0.0)
         self._margin = int(math.ceil(math.hypot(tw, th) / 2 - min(tw, th) / 2 + blur / 2)) + 1
         self._context = cv2.getRectSubPix(gray, (tw + 2 * self._margin, th + 2 * self._margin), self._centre)
-        self._template = self._context[self._margin:self._margin + th, self._margin:self._margin + tw].copy()
-        self._turned_context, self._angle_deg = self._context, 0.0
+        self._key = self._context[self._margin:self._margin + th, self._margin:self._margin + tw].copy()
+        self._template, self._turned_context, self._angle_deg = self._key, self._context, 0.0
         self._sharpness = _sharpness(self._template)
         self._blurred_keys = None
 
@@ -229,7 +231,7 @@ class PatchTracker:
                 blurred = self._blurred_match(window)
                 if blurred[0] > score + self.config.blur_margin:
                     score, px, py, template, kernel = blurred
-            if self.config.turn_step_deg > 0:
+            if self.config.turn_step_deg > 0 and score < self.config.keep_score:
                 score, px, py, template = self._turn_key(window, (score, px, py, template), kernel)
             if template is not self._template or kernel is not None:
                 response = cv2.matchTemplate(window, template, cv2.TM_CCOEFF_NORMED)
@@ -239,8 +241,15 @@ class PatchTracker:
         tx, ty, score = self._refine(window, response, px, py, score, template)
         centre = (origin[0] + tx - radius, origin[1] + ty - radius)
         jump = float(np.hypot(centre[0] - predicted[0], centre[1] - predicted[1]))
-        if score < self.config.keep_score and jump > self.config.max_uncertain_jump_px:
+        turned = self._angle_deg != 0.0
+        if jump > self.config.max_uncertain_jump_px and (score < self.config.keep_score or turned):
             centre = (float(predicted[0]), float(predicted[1]))
+            if turned:  # back to the key as taken, which is what is believed at the prediction
+                at_prediction = cv2.getRectSubPix(gray, self._size, centre)
+                score = min(score, float(cv2.matchTemplate(at_prediction, self._key, cv2.TM_CCOEFF_NORMED)[0, 0]))
+                self._template, self._turned_context, self._angle_deg, self._blurred_keys = (
+                    self._key, self._context, 0.0, None)
+                template = None
         if not _inside(centre, tw / 2, th / 2, width, height):
             return TrackResult(None, float(score), "navigator left the frame")
         self._uncertain = self._uncertain + 1 if score < self.config.keep_score else 0
