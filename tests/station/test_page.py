@@ -17,6 +17,7 @@ import pytest
 from uavpatrol.runtime.bus import MessageBus
 from uavpatrol.station.auth import WS_CLOSE_FORBIDDEN, WS_CLOSE_UNAUTHORISED
 from uavpatrol.station.launch import StationConfig, build_station, start_station_thread
+from uavpatrol.station.protocol import PROTOCOL_VERSION
 
 from station_feed import publish_tick
 
@@ -151,7 +152,7 @@ def _ws_close_code(url, messages, origin=None):
             for msg in messages:
                 ws.send(json.dumps(msg))
                 reply = json.loads(ws.recv(timeout=5))
-                assert reply["v"] == 1
+                assert reply["v"] == PROTOCOL_VERSION
             while True:
                 ws.recv(timeout=5)
         except ConnectionClosed as closed:
@@ -177,7 +178,7 @@ def test_token_rules_over_http_websocket_and_page(browser, artifacts):
         status, reply = _post(station.url, {"type": "button", "name": "launch"}, token=TOKEN)
         assert status == 400 and "not one of" in reply["message"]
 
-        hello = {"type": "hello", "v": 1}
+        hello = {"type": "hello", "v": PROTOCOL_VERSION}
         assert _ws_close_code(station.url, [hello, button]) == WS_CLOSE_UNAUTHORISED
         assert _ws_close_code(station.url, [{**hello, "token": "wrong-token-000000"}]) == WS_CLOSE_FORBIDDEN
         assert _ws_close_code(station.url, [hello], origin="http://evil.example") == 403

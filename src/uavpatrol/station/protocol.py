@@ -9,6 +9,10 @@ float64 [s], all big-endian) followed by one JPEG image.
 :func:`parse_client_message` is the one gate for page input: size, JSON syntax, the
 type, every field's type and range, and no unknown fields. It raises
 :class:`ProtocolError` with a message fit to show the user.
+
+Versions: 2 adds ``route`` to the ``session`` message of a patrol that flies a planned
+route (:func:`uavpatrol.station.simulated.route_view`: ``line``, ``instructions``,
+``length_m``); a version-1 page would not draw it, so it is refused like any other.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ import math
 import struct
 from dataclasses import dataclass
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 MAX_CLIENT_MESSAGE_BYTES = 8192
 FRAME_MAGIC = b"UPF1"
 FRAME_HEADER = struct.Struct(">4sId")

@@ -14,11 +14,19 @@ simulator truth) or a RUN folder / ``.pt`` / ``.onnx`` file through
 
 What became of each map instruction reaches the page like every other runtime message:
 the loop publishes ``instruction`` messages on the patrol's bus, which the hub follows.
+
+Over a road file (a real extract) the patrol flies a planned route, as ``uavpatrol
+patrol-bench`` plans one (:func:`uavpatrol.patrol.bench.file_route`: 1 km with 3 junction
+instructions, or the longest of 900-500 m the file holds): the drone starts at the route's
+start, the route's instructions are flown beside the page's, and :func:`route_view` (the
+route's line and its instruction points) goes to the page with the patrol's session. A
+procedural world's patrol starts on a random road and flies the page's instructions only.
 """
 
 from __future__ import annotations
 
 import collections
+import math
 import threading
 from dataclasses import dataclass
 
@@ -32,6 +40,8 @@ from uavpatrol.station.launch import live_preview
 from uavpatrol.station.maps import MapView, map_from_world
 
 MAP_SIZE_PX = 2048
+ROUTE_VIEW_STEP_M = 4.0
+"""Spacing [m] of the route line sent to the page (1 km: 250 points)."""
 MAX_CACHED_WORLDS = 4
 """Worlds (and their maps) kept loaded at once; the least recently used goes first."""
 
@@ -49,6 +59,8 @@ class SimulatedPatrol:
     title: str
     world: object
     map: MapView | None = None
+    route: dict | None = None
+    """:func:`route_view` of the planned route, None when the patrol flies none."""
 
     @property
     def running(self) -> bool:
@@ -68,7 +80,25 @@ class SimulatedPatrol:
         return [[round(d, 4), round(t, 4)] for d, t in self.server.scores[count:]]
 
     def describe(self) -> dict:
-        return {"title": self.title}
+        return {"title": self.title, **({"route": self.route} if self.route is not None else {})}
+
+
+def route_view(route, roads) -> dict:
+    """The page's form of a planned route (:class:`uavpatrol.patrol.route.Route`): ``line``
+    [[x_m, y_m], ...] every :data:`ROUTE_VIEW_STEP_M` from start to end (both kept), rounded
+    to 0.1 m; ``instructions`` its map instructions in order (``x_m``, ``y_m``, ``radius_m``,
+    ``yaw_deg`` of the branch to take, CCW from east, ``label``); ``length_m``."""
+    from uavpatrol.patrol.route import resample
+
+    line = resample(route.polyline(roads), ROUTE_VIEW_STEP_M)
+    return {
+        "line": [[round(float(x), 1), round(float(y), 1)] for x, y in line],
+        "instructions": [{"x_m": round(float(i.point_m[0]), 1), "y_m": round(float(i.point_m[1]), 1),
+                          "radius_m": None if i.radius_m is None else float(i.radius_m),
+                          "yaw_deg": None if i.yaw_rad is None else round(math.degrees(i.yaw_rad), 1),
+                          "label": i.label} for i in route.instructions],
+        "length_m": round(float(route.length_m), 1),
+    }
 
 
 class SimulatedPatrols:
@@ -127,17 +157,24 @@ class SimulatedPatrols:
         """Fly ``model`` over ``world`` at ``altitude_m`` [m] with the mission's map
         ``instructions``. ValueError (shown to the user) for an unknown world or model."""
         from uavpatrol.link.sim import SimLink
-        from uavpatrol.sim.env import EnvConfig, PatrolEnv
+        from uavpatrol.patrol.bench import file_route
+        from uavpatrol.sim.env import EnvConfig, PatrolEnv, StartPose
         from uavpatrol.sim.server import ServeConfig, SimServer
 
         try:
             world_obj = self.world(world)
             map_view = self.map_of(world)
+            route = file_route(world_obj, self.seed) if world_obj.seed is None else None
         except UserError as exc:
             raise ValueError(str(exc)) from exc
+        start_pose = None
+        if route is not None:
+            start_pose = StartPose(road_id=route.legs[0][0], heading_rad=route.start_yaw_rad, arc_m=route.start_arc_m)
+            instructions = list(instructions) + list(route.instructions)
         env = PatrolEnv(world_obj, EnvConfig(altitude_m=altitude_m, observation_order="bgr"))
         policy = self.policy(model, world_obj)
-        server = SimServer(env, ServeConfig(host="127.0.0.1", sim_port=0, mavlink=None), seed=self.seed)
+        server = SimServer(env, ServeConfig(host="127.0.0.1", sim_port=0, mavlink=None), seed=self.seed,
+                           start_pose=start_pose)
         server.open()
         server_thread = threading.Thread(target=server.run, name="simulated-drone", daemon=True)
         server_thread.start()
@@ -157,4 +194,7 @@ class SimulatedPatrols:
         thread = threading.Thread(target=loop.run, name="simulated-patrol", daemon=True)
         thread.start()
         title = f"world {world_obj.name}, model {model}, {altitude_m:.0f} m"
-        return SimulatedPatrol(bus, loop, thread, server, server_thread, link, title, world_obj, map_view)
+        if route is not None:
+            title += f", route {route.length_m:.0f} m with {len(route.instructions)} instructions"
+        return SimulatedPatrol(bus, loop, thread, server, server_thread, link, title, world_obj, map_view,
+                               None if route is None else route_view(route, world_obj.roads))

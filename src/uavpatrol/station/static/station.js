@@ -3,7 +3,7 @@
 // Screen: px, y down. The map view maps world -> screen by a centre and a scale [px/m].
 "use strict";
 
-const PROTOCOL_VERSION = 1;
+const PROTOCOL_VERSION = 2;
 const CLOSE_UNAUTHORISED = 4401, CLOSE_FORBIDDEN = 4403;
 const BACKOFF_MIN_MS = 250, BACKOFF_MAX_MS = 8000;
 const CHART_SECONDS = 60;
@@ -19,6 +19,7 @@ const station = {
   state: {
     telemetry: null, prediction: null, command: null, status: null,
     instructions: [], warnings: [], session: {}, options: {}, map: { kind: "none" },
+    route: null,   // the patrol's planned route (session.route): line, instructions, length_m
     authorised: false, tokenRequired: false,
   },
   track: { xy: new Float64Array(2 * 4096), size: 0 },
@@ -26,7 +27,7 @@ const station = {
   scores: [],    // [direction score, translation score], one per 10 Hz step (simulated patrols)
   metrics: { connects: 0, frames: 0, lastFrameIndex: -1, inputLatencies: [], frameTimes: [], rtts: [] },
   heard: { telemetryMs: null, frameMs: null },   // page clock when the last of each arrived
-  overlay: { home: null, scaleBar: null },       // what the map overlay drew last (for tests)
+  overlay: { home: null, scaleBar: null, route: null, routeInstructions: [] },   // what the map drew last (for tests)
   ws: null,
 };
 window.station = station;   // for the console and the end-to-end tests
@@ -187,7 +188,7 @@ function drawTiles(ctx, m) {
 // Points closer than 1 px on screen to the last drawn one are skipped (decimation at any zoom).
 function drawTrack(full) {
   const ctx = trackCtx, t = station.track;
-  if (full) { ctx.clearRect(0, 0, view.width, view.height); trackDrawn = 0; }
+  if (full) { ctx.clearRect(0, 0, view.width, view.height); trackDrawn = 0; drawRoute(ctx); }
   if (t.size === 0 || trackDrawn >= t.size) return;
   ctx.strokeStyle = "#ff4fd8"; ctx.lineWidth = 2; ctx.lineJoin = "round";
   ctx.beginPath();
@@ -201,6 +202,43 @@ function drawTrack(full) {
   }
   ctx.stroke();
   trackDrawn = t.size;
+}
+
+// The planned route, under the track: a wide translucent band from start (a ring) to end (a bar).
+function drawRoute(ctx) {
+  const route = station.state.route;
+  station.overlay.route = null;
+  $("map-track").dataset.routePoints = route ? String(route.line.length) : "0";
+  if (!route || route.line.length < 2) return;
+  ctx.strokeStyle = "rgba(70, 230, 200, 0.55)"; ctx.lineWidth = 7; ctx.lineJoin = ctx.lineCap = "round";
+  ctx.beginPath();
+  route.line.forEach(([x, y], i) => { const [sx, sy] = toScreen(x, y); if (i) ctx.lineTo(sx, sy); else ctx.moveTo(sx, sy); });
+  ctx.stroke();
+  const [x0, y0] = toScreen(...route.line[0]), [x1, y1] = toScreen(...route.line[route.line.length - 1]);
+  ctx.beginPath(); ctx.arc(x0, y0, 7, 0, 2 * Math.PI); ctx.lineWidth = 3; ctx.strokeStyle = "#46e6c8"; ctx.stroke();
+  ctx.fillStyle = "#46e6c8"; ctx.fillRect(x1 - 7, y1 - 3, 14, 6);
+  ctx.lineCap = "butt";
+  station.overlay.route = { points: route.line.length, start: [x0, y0], end: [x1, y1] };
+}
+
+// The route's instruction points: a diamond numbered in flying order, its branch's heading as an arrow.
+function drawRouteInstructions(ctx) {
+  const route = station.state.route, drawn = [];
+  if (route) {
+    route.instructions.forEach((ins, i) => {
+      const [sx, sy] = toScreen(ins.x_m, ins.y_m);
+      if (ins.yaw_deg !== null) drawArrow(ctx, sx, sy, ins.yaw_deg * Math.PI / 180, 30, "#46e6c8");
+      ctx.beginPath(); ctx.moveTo(sx, sy - 11); ctx.lineTo(sx + 11, sy); ctx.lineTo(sx, sy + 11); ctx.lineTo(sx - 11, sy);
+      ctx.closePath(); ctx.fillStyle = "#10332d"; ctx.fill(); ctx.strokeStyle = "#46e6c8"; ctx.lineWidth = 2; ctx.stroke();
+      ctx.fillStyle = "#46e6c8"; ctx.font = "bold 11px system-ui"; ctx.textAlign = "center"; ctx.textBaseline = "middle";
+      ctx.fillText(String(i + 1), sx, sy + 0.5);
+      ctx.textAlign = "left"; ctx.lineWidth = 3; ctx.strokeStyle = "#10332d";
+      ctx.strokeText(ins.label, sx + 14, sy + 12); ctx.fillText(ins.label, sx + 14, sy + 12);
+      drawn.push([sx, sy]);
+    });
+  }
+  $("map-overlay").dataset.routeInstructions = String(drawn.length);
+  return drawn;
 }
 
 function appendTrack(x, y) {
@@ -222,6 +260,7 @@ function drawOverlay() {
   const ctx = overlayCtx;
   ctx.clearRect(0, 0, view.width, view.height);
   const tel = station.state.telemetry;
+  station.overlay.routeInstructions = drawRouteInstructions(ctx);
   for (const ins of station.state.instructions) {
     const [sx, sy] = toScreen(ins.x_m, ins.y_m);
     const colour = STATUS_COLOUR[ins.status] || "#ffd24a";
@@ -585,6 +624,7 @@ const handlers = {
   instructions(m) { station.state.instructions = m.instructions; renderInstructionList(); dirty.overlay = true; },
   session(m) {
     station.state.session = m;
+    if (m.running || m.route) { station.state.route = m.route || null; dirty.track = dirty.overlay = true; }
     $("session").textContent = m.running ? `running: ${m.title || ""}` : m.external ? "following an external flight" :
       m.title ? `finished: ${m.title}` : "no patrol running";
     $("patrol-start").disabled = !!m.running || !station.state.options.can_start_patrol;
