@@ -71,9 +71,8 @@ def test_edge_refinement_variants_name_the_rows():
     no_edges = policy_variants(models, "no-edges")
     assert list(no_edges) == ["uavpatrolnet (no-edges)", "oracle"]
     edges = no_edges["uavpatrolnet (no-edges)"][1]
-    assert not edges.refine_edges and edges.road_ahead == DEFAULT_EDGE_REFINEMENT.road_ahead and edges.mirror_average
-    no_ahead = policy_variants(models, "no-road-ahead")["uavpatrolnet (no-road-ahead)"][1]
-    assert no_ahead.road_ahead is None and no_ahead.refine_edges and no_ahead.mirror_average
+    assert not edges.refine_edges and edges.mirror_average
+    assert edges.max_direction == DEFAULT_EDGE_REFINEMENT.max_direction
     with pytest.raises(UserError, match="on, off, both"):
         policy_variants(models, "sometimes")
 

@@ -44,7 +44,7 @@ def junction_frame():
     from uavpatrol.sim.render import render_frame
     from uavpatrol.sim.world import load_world
 
-    # tuning world 979 before a junction (tests/models/test_road_ahead.py)
+    # tuning world 979 before a junction
     return render_frame(load_world(979), CameraIntrinsics.from_hfov(400, 225, 70.0),
                         CameraPose(259.27, -115.86, 60.0, np.radians(102.76)))
 
@@ -52,10 +52,10 @@ def junction_frame():
 def test_a_mirror_symmetric_frame_gets_a_mirror_symmetric_answer(predictor):
     frame = np.full((225, 400, 3), (60, 140, 40), np.uint8)
     frame[:, 180:220] = (90, 90, 90)   # a grey road straight up the middle
-    config = EdgeRefinementConfig(road_ahead=None)
+    config = EdgeRefinementConfig()
     p = flight_prediction(predictor, frame, config)
     # without refinement the mixture is the network's three components and their mirror images
-    raw = flight_prediction(predictor, frame, EdgeRefinementConfig(road_ahead=None, max_direction=0.0))
+    raw = flight_prediction(predictor, frame, EdgeRefinementConfig(max_direction=0.0))
     w, m = raw.mixture.weights, raw.mixture.means
     assert len(w) == 6
     np.testing.assert_allclose(w[:3], w[3:], atol=1e-6)

@@ -85,7 +85,7 @@ def test_only_near_straight_components_move():
     no_translation = Prediction(prediction.mixture, None)
     assert refine_prediction(image, no_translation, CONFIG) is no_translation
     assert refine_prediction(image, prediction, None) is prediction  # no config: the network's own
-    # the refinement off, the road-ahead check on: a mixture that sees the road ahead stays as it is
+    # the refinement off: the network's own
     assert refine_prediction(image, prediction, EdgeRefinementConfig(refine_edges=False)) is prediction
 
 

@@ -2,8 +2,8 @@
 
 Each timed step is what a flight's tick does every 100 ms: the policy's prediction for a
 400x225 simulator frame (flight view cut, preprocessing, ONNX Runtime, decoding, the
-frame's mirror image run in the same batch and averaged in, the road-edge refinement and
-road-ahead check: :func:`uavpatrol.policy.network.flight_prediction`), its prediction
+frame's mirror image run in the same batch and averaged in, the road-edge refinement:
+:func:`uavpatrol.policy.network.flight_prediction`), its prediction
 message, then the :class:`~uavpatrol.runtime.pilot.Pilot`'s decision (watchdog, the
 controller's candidates, instructions and safety, the limits). The model is the one given, else
 the shipped model if present, else UAVPatrolNet at the paper's size with random weights
@@ -97,7 +97,7 @@ def run(args):
     rows = [
         (f"control step (frame in, command out), {label}", f"p50 {p50:.2f} ms, p99 {p99:.2f} ms",
          f"p99 <= {TARGET_P99_MS:.0f} ms ({verdict}); 100 ms period at 10 Hz"),
-        ("road-edge refinement and road-ahead check alone", f"p50 {e50:.3f} ms, p99 {e99:.3f} ms", "part of it"),
+        ("road-edge refinement alone", f"p50 {e50:.3f} ms, p99 {e99:.3f} ms", "part of it"),
         ("pilot alone (prediction message, watchdog, controller, limits)", f"p50 {c50:.3f} ms, p99 {c99:.3f} ms",
          "part of it"),
     ]

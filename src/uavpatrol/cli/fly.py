@@ -42,7 +42,7 @@ def register(subparsers) -> None:
                         "first GPS fix)")
     p.add_argument("--no-edge-refinement", action="store_true",
                    help="fly the network's directions as they are: one network run a frame, without the "
-                        "mirror averaging, the road-edge refinement and the road-ahead check")
+                        "mirror averaging and the road-edge refinement")
     p.add_argument("--altitude", type=float, default=60.0, help="take-off altitude [m] (default 60)")
     p.add_argument("--takeoff-timeout", type=float, default=None, metavar="S",
                    help="longest take-off [s] before fly gives up (default: 30 s + 1 s per metre of altitude)")

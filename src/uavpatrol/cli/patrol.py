@@ -50,8 +50,8 @@ def register(subparsers) -> None:
                         help='JSON object of controller constants to change, e.g. {"turn_hold_s": 6}')
     parser.add_argument("--no-edge-refinement", action="store_true",
                         help="fly the network's directions as they are: one network run a frame, without the "
-                             "mirror averaging, the road-edge refinement and the road-ahead check "
-                             "(uavpatrol.policy.network, road_edges, road_ahead)")
+                             "mirror averaging and the road-edge refinement "
+                             "(uavpatrol.policy.network, road_edges)")
     parser.set_defaults(handler=run)
 
     bench = commands.add_parser(
@@ -73,11 +73,11 @@ def register(subparsers) -> None:
                             "'oracle' is always added")
     bench.add_argument("--out", type=Path, default=Path("runs/patrol-bench"), help="output folder")
     bench.add_argument("--threads", type=int, default=1, help="ONNX Runtime threads (default 1)")
-    bench.add_argument("--edge-refinement", choices=("on", "off", "both", "no-edges", "no-road-ahead"), default="on",
-                       help="the networks with mirror averaging, the road-edge refinement and road-ahead check (on, default), "
+    bench.add_argument("--edge-refinement", choices=("on", "off", "both", "no-edges"), default="on",
+                       help="the networks with mirror averaging and the road-edge refinement (on, default), "
                             "without them (off), or "
-                            "both, side by side (each network twice: twice the time); no-edges / no-road-ahead: "
-                            "all but the road-edge refinement / the road-ahead check, to measure what each rule earns")
+                            "both, side by side (each network twice: twice the time); no-edges: "
+                            "mirror averaging without the road-edge refinement, to measure what the refinement earns")
     bench.add_argument("--noise-seeds", type=int, default=1, metavar="K",
                        help="fly every route K times, each under its own draw of GPS noise (default 1); "
                             "one draw per route leaves the completion rate to luck")

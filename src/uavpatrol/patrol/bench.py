@@ -165,9 +165,8 @@ def _rate_cell(s: dict) -> str:
 
 
 NETWORK_ONLY_SUFFIX = " (network only)"
-EDGE_REFINEMENT_MODES = ("on", "off", "both", "no-edges", "no-road-ahead")
-SINGLE_RULE_OFF = {"no-edges": replace(DEFAULT_EDGE_REFINEMENT, refine_edges=False),
-                   "no-road-ahead": replace(DEFAULT_EDGE_REFINEMENT, road_ahead=None)}
+EDGE_REFINEMENT_MODES = ("on", "off", "both", "no-edges")
+SINGLE_RULE_OFF = {"no-edges": replace(DEFAULT_EDGE_REFINEMENT, refine_edges=False)}
 """``--edge-refinement`` modes that fly the networks with one post-processing rule off."""
 
 
@@ -176,8 +175,8 @@ def policy_variants(models: dict[str, str], edge_refinement: str) -> dict[str, t
 
     ``on``: every model with the refinement (:mod:`uavpatrol.policy.road_edges`); ``off``:
     the networks alone; ``both``: each model twice, the second row named
-    ``NAME (network only)``; ``no-edges`` / ``no-road-ahead``: every model with all but the
-    road-edge refinement / the road-ahead check (:data:`SINGLE_RULE_OFF`). The oracle needs
+    ``NAME (network only)``; ``no-edges``: every model with mirror averaging but not the
+    road-edge refinement (:data:`SINGLE_RULE_OFF`). The oracle needs
     no refinement and is flown once.
     """
     if edge_refinement not in EDGE_REFINEMENT_MODES:

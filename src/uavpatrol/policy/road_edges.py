@@ -20,10 +20,6 @@ gave them, and a model without a translation output (DroNet) gets no edge refine
 Bends, turns and junction branches (the larger directions) are the network's alone:
 pulled towards the road under the drone, a bend that the network sees ahead would be
 taken late.
-
-The same call then runs the road-ahead check (:mod:`uavpatrol.policy.road_ahead`,
-``road_ahead``; None: off): where the network has lost the road straight ahead but the
-frame shows pavement there, a candidate straight ahead is added.
 """
 
 from __future__ import annotations
@@ -37,7 +33,6 @@ import numpy as np
 from uavpatrol.geometry.conventions import DIRECTION_FULL_SCALE_RAD
 from uavpatrol.models.decode import Prediction
 from uavpatrol.models.mixture import Mixture
-from uavpatrol.policy.road_ahead import RoadAheadConfig, check_road_ahead
 
 
 @dataclass(frozen=True)
@@ -64,10 +59,8 @@ class EdgeRefinementConfig:
     min_peak_ratio: float = 2.0
     """The peak must be at least this many times the histogram's mean to be trusted."""
     refine_edges: bool = True
-    """Move near-straight components onto the frame's road edges (False: mirror averaging and
-    the road-ahead check alone, to measure what the refinement earns)."""
-    road_ahead: RoadAheadConfig | None = RoadAheadConfig()
-    """The road-ahead check run after the edges (None: off)."""
+    """Move near-straight components onto the frame's road edges (False: mirror averaging
+    alone, to measure what the refinement earns)."""
     mirror_average: bool = True
     """Before refining, average the network's answer with its answer on the mirrored frame
     (:func:`uavpatrol.policy.network.flight_prediction`; two network runs a frame)."""
@@ -179,8 +172,8 @@ def refine_direction(hist: np.ndarray, direction: float, config: EdgeRefinementC
 
 def refine_prediction(frame_bgr: np.ndarray, prediction: Prediction,
                       config: EdgeRefinementConfig | None) -> Prediction:
-    """``prediction`` with its near-straight components moved onto the frame's road edges,
-    then the road-ahead check (``config`` None: the network's own, unchanged).
+    """``prediction`` with its near-straight components moved onto the frame's road edges
+    (``config`` None: the network's own, unchanged).
 
     A prediction without a translation (DroNet) keeps its directions: the edge refinement aligns
     the heading with the road but takes out the network's slight pull towards the road's
@@ -189,8 +182,7 @@ def refine_prediction(frame_bgr: np.ndarray, prediction: Prediction,
     """
     if config is None:
         return prediction
-    refined = _refine_on_edges(frame_bgr, prediction, config) if config.refine_edges else prediction
-    return check_road_ahead(frame_bgr, refined, config.road_ahead)
+    return _refine_on_edges(frame_bgr, prediction, config) if config.refine_edges else prediction
 
 
 def _refine_on_edges(frame_bgr: np.ndarray, prediction: Prediction, config: EdgeRefinementConfig) -> Prediction:
