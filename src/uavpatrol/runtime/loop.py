@@ -6,8 +6,7 @@ neither comes, one period (100 ms) after the previous tick but never sooner than
 :data:`FRAME_WAIT_PERIODS` periods after the previous frame's tick; so the command answers
 a frame within milliseconds, the hold for a stale frame is sent as soon as it is due, and
 a camera at the loop's own rate (10 fps) whose frames come a few milliseconds late gets no
-frameless tick in between (with the plain period every late frame did: 84.5 % of the
-ticks of a 10 fps file had a frame). Each tick:
+frameless tick in between. Each tick:
 
 1. takes operator messages (the station) and the link's events (refused input, lost link);
 2. for a new frame: runs the policy on it (``FrameInfo`` + ``PredictionInfo`` messages);
