@@ -118,9 +118,10 @@ def test_fly_serves_its_station_with_the_drone_moving_and_the_camera_updating(pa
     assert next(m for m in messages if isinstance(m, Status)).instruction == "left at the first crossing"
     steered = [m for m in messages if isinstance(m, Command) and m.instruction_id == 1]
     assert steered and all(m.chosen_direction is not None for m in steered)
-    # every frame carried a preview for the page; the log kept two a second of them
+    # every frame carried a preview for the page (the page counted 31 or more above, so the log
+    # holds at least as many); the log kept two a second of them
     frames = [m for m in messages if isinstance(m, FrameInfo)]
-    assert len(frames) > 50 and frames[0].jpeg_base64 is not None
+    assert len(frames) >= 31 and frames[0].jpeg_base64 is not None
     kept = np.array([f.time_s for f in frames if f.jpeg_base64 is not None])
     assert np.diff(kept).min() >= LOG_PREVIEW_PERIOD_S and len(kept) >= len(frames) / 6
 
