@@ -22,3 +22,16 @@ def default_model():
                         "`uavpatrol train --data DIR ... --out RUN`, then pass --model RUN or export it with "
                         f"`uavpatrol export --model RUN --out {DEFAULT_MODEL}`")
     return DEFAULT_MODEL
+
+
+def frame_size(text: str, option: str) -> tuple[int, int]:
+    """``"640x360"`` -> ``(640, 360)`` [px]; UserError naming ``option`` for anything else."""
+    from uavpatrol.errors import UserError
+
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise UserError(f"{option} {text!r} is not WIDTHxHEIGHT in pixels, e.g. 640x360") from None
+    if width < 16 or height < 16:
+        raise UserError(f"{option} {text!r} is too small: at least 16x16 pixels")
+    return width, height

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import signal
 
+from uavpatrol.cli.common import frame_size
 from uavpatrol.errors import UserError
 
 
@@ -47,14 +48,6 @@ def register_serve(commands) -> None:
     p.set_defaults(handler=run)
 
 
-def _camera_size(text: str) -> tuple[int, int]:
-    try:
-        width, height = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise UserError(f"--camera {text!r} is not WIDTHxHEIGHT in pixels, e.g. 640x360") from None
-    return width, height
-
-
 def run(args) -> int:
     from uavpatrol.sim.env import EnvConfig, GpsConfig, PatrolEnv
     from uavpatrol.sim.lead_walker import LeadWalkerConfig
@@ -66,7 +59,7 @@ def run(args) -> int:
 
     if args.walker_truth and not args.walker:
         raise UserError("--walker-truth writes the walker's truth: give --walker too")
-    width, height = _camera_size(args.camera)
+    width, height = frame_size(args.camera, "--camera")
     try:
         config = ServeConfig(host=args.host, sim_port=port(args.port),
                              mavlink=None if args.mavlink == "off" else args.mavlink, autopilot=args.autopilot,

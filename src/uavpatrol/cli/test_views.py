@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from uavpatrol.cli.common import add_quiet, default_model
+from uavpatrol.cli.common import add_quiet, default_model, frame_size
 
 
 def register(subparsers) -> None:
@@ -15,7 +15,8 @@ def register(subparsers) -> None:
                     "dataset folder per world (labels.csv from the exact geometry, images/), which "
                     "`uavpatrol evaluate` and `uavpatrol branch-recall` read. --longmont makes worlds of the "
                     "dgsamples WorldView chips of Longmont (evaluation only: never train on them); --worlds "
-                    "makes procedural worlds (seeds >= 1000 are held out).",
+                    "makes procedural worlds (seeds >= 1000 are held out for evaluation; views of training "
+                    "seeds 0-999 are training data, with --look domain-randomised).",
     )
     source = views.add_mutually_exclusive_group(required=True)
     source.add_argument("--longmont", metavar="DGSAMPLES_DIR",
@@ -23,7 +24,14 @@ def register(subparsers) -> None:
     source.add_argument("--worlds", metavar="SEEDS", help="procedural world seeds, e.g. 1000-1019")
     views.add_argument("--out", required=True, type=Path, metavar="ROOT", help="one folder per world under ROOT")
     views.add_argument("--walks", type=int, default=15, help="walks per world (default 15)")
-    views.add_argument("--views-per-walk", type=int, default=10, help="views per walk, 1 s apart (default 10)")
+    views.add_argument("--views-per-walk", type=int, default=10, help="views per walk (default 10)")
+    views.add_argument("--view-every", type=float, default=1.0, metavar="S",
+                       help="seconds of walking between a walk's views (default 1)")
+    views.add_argument("--size", default="1920x1080", metavar="WxH", help="frame size [px] (default 1920x1080)")
+    views.add_argument("--look", action="store_true",
+                       help="with --worlds: domain randomisation as `dataset build --look` (road surface, colour or "
+                            "grey, shadows, haze, vignetting), altitude 30-120 m, pitch 0-30 deg and field of "
+                            "view 55-90 deg drawn per walk")
     views.add_argument("--junction-share", type=float, default=None,
                        help="share of walks started 2-25 m before a junction (default 0.5 for --longmont, "
                             "1 for --worlds)")
@@ -49,11 +57,24 @@ def register(subparsers) -> None:
 
 
 def run_views(args: argparse.Namespace) -> int:
+    from uavpatrol.errors import UserError
     from uavpatrol.evaluation.real_imagery import longmont_world, prepare_longmont_grounds
     from uavpatrol.evaluation.views import ViewsConfig, write_views
+    from uavpatrol.sim.looks import CameraRanges, LookConfig
     from uavpatrol.sim.world import procedural_world
     from uavpatrol.workflow.recordings import parse_seed_ranges
 
+    width, height = frame_size(args.size, "--size")
+    if args.view_every <= 0:
+        raise UserError(f"--view-every must be positive seconds, got {args.view_every}")
+    camera = {}
+    if args.look:
+        if args.longmont is not None:
+            raise UserError("--look randomises the simulator's ground and the Longmont chips are real imagery: "
+                            "leave out --look")
+        ranges = CameraRanges()
+        camera = dict(altitude_m=ranges.altitude_m, pitch_deg=ranges.pitch_deg, hfov_deg=ranges.hfov_deg,
+                      look=LookConfig())
     if args.longmont is not None:
         share = 0.5 if args.junction_share is None else args.junction_share
         grounds = prepare_longmont_grounds(None if args.longmont == "installed" else args.longmont,
@@ -65,8 +86,9 @@ def run_views(args: argparse.Namespace) -> int:
                   for seed in parse_seed_ranges(args.worlds)]
     total = 0
     for index, (name, make, effects) in enumerate(worlds):
-        config = ViewsConfig(walks=args.walks, views_per_walk=args.views_per_walk, junction_share=share,
-                             camera_effects=effects, seed=args.seed + index)
+        config = ViewsConfig(walks=args.walks, views_per_walk=args.views_per_walk, view_every_s=args.view_every,
+                             junction_share=share, width_px=width, height_px=height, camera_effects=effects,
+                             seed=args.seed + index, **camera)
         count = write_views(make(), config, args.out / name, progress=not args.quiet)
         print(f"{args.out / name}: {count} views")
         total += count
