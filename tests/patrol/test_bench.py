@@ -157,7 +157,7 @@ def test_bench_flies_a_given_controller_from_a_given_noise_draw(tmp_path, capsys
     assert main(["patrol-compare", str(tmp_path / "default"), str(tmp_path / "slow"), "--policy", "dronet"]) == 2
     assert "has no policy row 'dronet'; its rows: oracle" in capsys.readouterr().err
     assert main(["patrol-compare", str(tmp_path / "default"), str(tmp_path / "nothing")]) == 2
-    assert "has no table.json; give a folder written by uavpatrol patrol-bench" in capsys.readouterr().err
+    assert "has no table.json; give a folder written by uavpatrol patrol bench" in capsys.readouterr().err
 
 
 def test_mcnemar_exact_p_of_a_paired_split():

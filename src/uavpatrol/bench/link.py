@@ -1,6 +1,6 @@
 """``uavpatrol bench link``: frame arrival -> command sent, over each drone link.
 
-The simulator runs as its own process (``uavpatrol simulate-serve``, world 0, true GPS),
+The simulator runs as its own process (``uavpatrol simulate serve``, world 0, true GPS),
 exactly as a drone would; the runtime loop flies it in this process over the sim link
 (frames in our TCP protocol), MAVLink (PX4 OFFBOARD, camera over the MJPEG stream) and the
 DJI-app protocol (camera over the MJPEG stream), one after the other, for
@@ -35,7 +35,7 @@ def _free_port(kind=socket.SOCK_STREAM) -> int:
 
 
 def _start_simulator(ports: dict) -> subprocess.Popen:
-    command = [sys.executable, "-m", "uavpatrol.cli.main", "simulate-serve", "--world", "0", "--no-gps-noise",
+    command = [sys.executable, "-m", "uavpatrol.cli.main", "simulate", "serve", "--world", "0", "--no-gps-noise",
                "--port", str(ports["sim"]), "--mavlink", f"udpout:127.0.0.1:{ports['mavlink']}",
                "--dji-port", str(ports["dji"]), "--dji-station-port", str(ports["station"]),
                "--video-port", str(ports["video"])]

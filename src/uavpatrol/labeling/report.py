@@ -1,4 +1,4 @@
-"""``label-eval``: compare a dataset folder with the simulator's truth, write the results.
+"""``label eval``: compare a dataset folder with the simulator's truth, write the results.
 I/O edge around :mod:`uavpatrol.labeling.evaluate`."""
 
 from __future__ import annotations

@@ -191,7 +191,7 @@ class MavlinkLink(DroneLink):
         else:
             self._conn.close()
             raise LinkError(f"no PX4 / ArduPilot heartbeat on {self.url} within {timeout_s:.0f} s; is the "
-                            f"autopilot (or `uavpatrol simulate-serve`) sending to this address?")
+                            f"autopilot (or `uavpatrol simulate serve`) sending to this address?")
         for name, target in (("reader", self._read), ("heartbeat", self._heartbeats),
                              ("setpoints", self._stream_setpoints)):
             thread = threading.Thread(target=target, name=f"{self.name} {name}", daemon=True)

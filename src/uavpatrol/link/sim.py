@@ -76,7 +76,7 @@ class SimLink(DroneLink):
             except (OSError, FramingError, LinkError) as exc:
                 if time.monotonic() >= deadline:
                     raise LinkError(f"cannot reach the simulator at {self.host}:{self.port} ({exc}); "
-                                    f"start it with `uavpatrol simulate-serve --port {self.port}`") from exc
+                                    f"start it with `uavpatrol simulate serve --port {self.port}`") from exc
                 time.sleep(0.1)
         self._sock = sock
         self._closing.clear()

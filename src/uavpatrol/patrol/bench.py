@@ -1,4 +1,4 @@
-"""``uavpatrol patrol-bench``: every policy on the same held-out worlds, side by side.
+"""``uavpatrol patrol bench``: every policy on the same held-out worlds, side by side.
 
 For each world seed (from 1000: never used in training) a 1 km route with 3 junction
 instructions is generated once, and every policy (the models given, plus the oracle on

@@ -1,4 +1,4 @@
-"""``uavpatrol patrol-compare``: two ``patrol-bench`` runs of one set of routes, patrol by patrol.
+"""``uavpatrol patrol compare``: two ``patrol bench`` runs of one set of routes, patrol by patrol.
 
 Why: a change to the controller or the network rarely moves a route-completion rate by
 more than chance does; it completes some patrols the other misses and misses some the
@@ -96,7 +96,7 @@ def comparison_text(name_a: str, name_b: str, reports_a: dict[Key, dict], report
 
 
 def read_bench(folder: Path, policy: str | None) -> tuple[str, dict[Key, dict]]:
-    """(policy row name, {(world, draw): report}) of a ``patrol-bench`` output folder;
+    """(policy row name, {(world, draw): report}) of a ``patrol bench`` output folder;
     ``policy`` None takes its first row that is not the oracle. UserError for a folder
     that is not a bench output or a row it does not have."""
     folder = Path(folder)
@@ -104,9 +104,9 @@ def read_bench(folder: Path, policy: str | None) -> tuple[str, dict[Key, dict]]:
         table = json.loads((folder / "table.json").read_text())
         rows, draws = list(table["summary"]), list(table.get("noise_draws", range(table["noise_seeds"])))
     except FileNotFoundError:
-        raise UserError(f"{folder} has no table.json; give a folder written by uavpatrol patrol-bench") from None
+        raise UserError(f"{folder} has no table.json; give a folder written by uavpatrol patrol bench") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as exc:
-        raise UserError(f"{folder}/table.json is not a patrol-bench table ({exc}); fly the bench again") from exc
+        raise UserError(f"{folder}/table.json is not a `patrol bench` table ({exc}); fly the bench again") from exc
     if policy is None:
         others = [r for r in rows if r != "oracle"]
         policy = (others or rows)[0]

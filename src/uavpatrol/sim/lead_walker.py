@@ -1,6 +1,6 @@
 """A navigator who keeps ahead of a patrolling drone, so that its camera films a walker.
 
-``simulate-serve --walker`` puts one into the served camera: a flight flown with
+``simulate serve --walker`` puts one into the served camera: a flight flown with
 ``uavpatrol fly --record`` then holds footage ``uavpatrol label`` can label, as a real
 flight behind a person walking the roads would. The walk is
 :class:`uavpatrol.sim.navigator.Navigator`'s (its pursuit steering, its figure), from the

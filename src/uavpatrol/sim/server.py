@@ -1,4 +1,4 @@
-"""``uavpatrol simulate-serve``: the simulator as its own process, flown over real protocols.
+"""``uavpatrol simulate serve``: the simulator as its own process, flown over real protocols.
 
 One simulated drone (:class:`SimVehicle` over :class:`uavpatrol.sim.env.PatrolEnv`),
 stepped in real time at ``rate_hz``, with up to four endpoints on loopback or a network:

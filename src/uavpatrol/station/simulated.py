@@ -16,7 +16,7 @@ What became of each map instruction reaches the page like every other runtime me
 the loop publishes ``instruction`` messages on the patrol's bus, which the hub follows.
 
 Over a road file (a real extract) the patrol flies a planned route, as ``uavpatrol
-patrol-bench`` plans one (:func:`uavpatrol.patrol.bench.file_route`: 1 km with 3 junction
+patrol bench`` plans one (:func:`uavpatrol.patrol.bench.file_route`: 1 km with 3 junction
 instructions, or the longest of 900-500 m the file holds): the drone starts at the route's
 start, the route's instructions are flown beside the page's, and :func:`route_view` (the
 route's line and its instruction points) goes to the page with the patrol's session. A
