@@ -42,3 +42,18 @@ def test_operator_stop_runs_handler_in_submitter_thread_and_is_queued():
     assert threads == [threading.get_ident()]
     assert [m.action for m in bus.take_operator()] == ["instruction", "stop"]
     assert bus.take_operator() == []
+
+
+def test_a_late_callback_first_hears_each_instructions_latest_progress():
+    from uavpatrol.messages import InstructionProgress
+
+    bus = MessageBus()
+    for t, ident, status in [(0.0, 1, "queued"), (0.0, 2, "queued"), (0.1, 1, "active"), (9.0, 1, "done"),
+                             (9.0, 2, "active")]:
+        bus.publish(InstructionProgress(time_s=t, instruction_id=ident, status=status, label=f"#{ident}"))
+    bus.publish(_fault(10))
+    seen = []
+    bus.add_callback(seen.append)
+    assert [(m.instruction_id, m.status, m.time_s) for m in seen] == [(1, "done", 9.0), (2, "active", 9.0)]
+    bus.publish(_fault(11))
+    assert [m.time_s for m in seen[2:]] == [11.0]   # then what is published from now on

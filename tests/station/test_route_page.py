@@ -59,6 +59,7 @@ def test_the_route_view_is_the_planned_line_every_4_m_and_its_instructions(patro
         assert sent["yaw_deg"] == round(math.degrees(ins.yaw_rad), 1) and sent["label"] == ins.label
 
 
+@pytest.mark.slow
 def test_a_patrol_over_a_road_file_draws_its_route_instructions_and_track(page, patrols, grid_file, artifacts):
     hub = build_station(StationConfig(port=0, worlds=(grid_file,), models=("oracle",)),
                         map_view=patrols.map_of(grid_file), patrol_starter=patrols.start)
@@ -86,6 +87,10 @@ def test_a_patrol_over_a_road_file_draws_its_route_instructions_and_track(page, 
         assert drawn["route"]["points"] == len(route["line"])
         for (sx, sy), ins in zip(drawn["routeInstructions"], route["instructions"]):
             assert page.evaluate(f"toScreen({ins['x_m']}, {ins['y_m']})") == [sx, sy]
+        # the first instruction turns active on the map as the drone nears it (~250 m: half a minute
+        # in real time); the others wait
+        page.wait_for_function("document.getElementById('map-overlay').dataset.routeStatus === 'active pending pending'",
+                               timeout=150_000)
         page.screenshot(path=str(artifacts / "route_drawn.png"))
         page.click("#patrol-stop")
         page.wait_for_function("window.station.state.session.running === false", timeout=15_000)

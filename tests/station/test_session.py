@@ -112,6 +112,44 @@ def test_runtime_instruction_progress_moves_the_marker_it_names():
     assert changes == ["instructions"] * 3
 
 
+class RoutePatrol:
+    """What a started patrol over a road file shows the mission: its bus and its planned route."""
+
+    def __init__(self):
+        self.bus, self.map, self.running = MessageBus(), None, True
+
+    def stop(self):
+        self.running = False
+
+    def describe(self):
+        return {"title": "grid", "route": {"line": [[0.0, 0.0], [0.0, 400.0]], "length_m": 400.0, "instructions": [
+            {"x_m": 0.0, "y_m": 200.0, "radius_m": None, "yaw_deg": 180.0, "label": "left at (0, 200)"},
+            {"x_m": 0.0, "y_m": 300.0, "radius_m": None, "yaw_deg": 0.0, "label": "right at (0, 300)"}]}}
+
+
+def test_runtime_progress_of_a_planned_routes_instructions_reaches_the_page_with_the_session():
+    mission = Mission(patrol_starter=lambda **kwargs: RoutePatrol(), worlds=("grid.geojson",), models=("oracle",))
+    assert mission.handle({"type": "patrol_start", "world": "grid.geojson", "model": "oracle", "altitude_m": 60.0})[0]
+    changes = []
+    mission.on_change = changes.append
+
+    def statuses():
+        return [ins["status"] for ins in mission.session_view()["route"]["instructions"]]
+
+    assert statuses() == ["pending", "pending"]
+    for label, status in [("left at (0, 200)", "queued"), ("left at (0, 200)", "active"), ("left at (0, 200)", "active"),
+                          ("somewhere else", "done")]:
+        mission.instruction_progress(label, status)
+    assert statuses() == ["active", "pending"] and changes == ["session"]
+    mission.instruction_progress("left at (0, 200)", "done")
+    mission.instruction_progress("right at (0, 300)", "replaced")
+    assert statuses() == ["done", "missed"] and changes == ["session"] * 3
+    # a new patrol starts with every route instruction pending again
+    assert mission.handle({"type": "patrol_stop"}) == (True, "patrol stopped")
+    assert mission.handle({"type": "patrol_start", "world": "grid.geojson", "model": "oracle", "altitude_m": 60.0})[0]
+    assert statuses() == ["pending", "pending"]
+
+
 def test_a_marker_beside_a_sharp_corner_is_snapped_onto_the_corner():
     from uavpatrol.sim.roads import Road, RoadNetwork
     from uavpatrol.station.maps import MapView

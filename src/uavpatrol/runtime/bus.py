@@ -4,7 +4,9 @@ The loop publishes (:meth:`MessageBus.publish`) every message of :mod:`uavpatrol
 a reader either registers a callback (called in the publisher's thread: it must be quick,
 e.g. ``asyncio_loop.call_soon_threadsafe``) or takes a bounded :class:`Subscription` queue
 that drops its oldest message when the reader falls behind, so a slow reader never slows
-the 10 Hz loop.
+the 10 Hz loop. A callback registered late (a station attaching to a flight that has
+begun) first receives each instruction's latest progress, so it knows which instruction
+is active or done though it missed the moment.
 
 The other way, the station calls :meth:`MessageBus.submit_operator` with an
 :class:`~uavpatrol.messages.Operator` message. A ``stop`` also runs the stop
@@ -18,7 +20,7 @@ import collections
 import threading
 from typing import Callable
 
-from uavpatrol.messages import Message, Operator
+from uavpatrol.messages import InstructionProgress, Message, Operator
 
 
 class Subscription:
@@ -67,6 +69,8 @@ class MessageBus:
         self._subscriptions: list[Subscription] = []
         self._operator: collections.deque[Operator] = collections.deque(maxlen=100)
         self._stop_handlers: list[Callable[[], None]] = []
+        self._progress: dict[int, InstructionProgress] = {}
+        """The latest progress of each instruction, by id (in the order they first appeared)."""
 
     def subscribe(self, maxlen: int = 1000) -> Subscription:
         """A new queue receiving every message published from now on."""
@@ -78,10 +82,18 @@ class MessageBus:
     def add_callback(self, callback: Callable[[Message], None]) -> Callable[[], None]:
         """Call ``callback(message)`` for each message; returns a function that unregisters it.
 
-        An exception raised by a callback is swallowed (a reader must not break the loop).
+        The callback first receives, at once and in this thread, the latest
+        :class:`~uavpatrol.messages.InstructionProgress` of every instruction published so far
+        (under the bus's lock, so nothing published meanwhile comes between: it must not call
+        the bus). An exception raised by a callback is swallowed (a reader must not break the loop).
         """
         with self._lock:
             self._callbacks.append(callback)
+            for progress in self._progress.values():
+                try:
+                    callback(progress)
+                except Exception:  # noqa: BLE001 - as in publish
+                    continue
 
         def remove() -> None:
             with self._lock:
@@ -97,6 +109,8 @@ class MessageBus:
 
     def publish(self, message: Message) -> None:
         with self._lock:
+            if isinstance(message, InstructionProgress):
+                self._progress[message.instruction_id] = message
             subs, callbacks = list(self._subscriptions), list(self._callbacks)
         for sub in subs:
             sub._put(message)

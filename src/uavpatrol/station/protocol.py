@@ -11,8 +11,8 @@ type, every field's type and range, and no unknown fields. It raises
 :class:`ProtocolError` with a message fit to show the user.
 
 Versions: 2 adds ``route`` to the ``session`` message of a patrol that flies a planned
-route (:func:`uavpatrol.station.simulated.route_view`: ``line``, ``instructions``,
-``length_m``); a version-1 page would not draw it, so it is refused like any other.
+route (:func:`uavpatrol.station.simulated.route_view`: ``line``, ``instructions`` each with
+the ``status`` the runtime reports, ``length_m``); a version-1 page would not draw it, so it is refused like any other.
 """
 
 from __future__ import annotations

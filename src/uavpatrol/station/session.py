@@ -84,6 +84,8 @@ class Mission:
         self._starting = False
         self._instructions: dict[int, MapInstruction] = {}
         self._next_id = 1
+        self._route_status: dict[str, str] = {}
+        """What became of the running patrol's planned-route instructions, by label."""
 
     # ---- views ---------------------------------------------------------------------------
     def options(self) -> dict:
@@ -98,9 +100,18 @@ class Mission:
             return [ins.view() for ins in self._instructions.values()]
 
     def session_view(self) -> dict:
+        """The patrol's state and description; a planned route's instructions carry their ``status``
+        (pending, active, done, missed)."""
         patrol = self.patrol
+        described = patrol.describe() if patrol is not None else {}
+        if described.get("route") is not None:
+            with self._lock:
+                status = dict(self._route_status)
+            route = described["route"]
+            described = {**described, "route": {**route, "instructions": [
+                {**ins, "status": status.get(ins["label"], "pending")} for ins in route["instructions"]]}}
         return {"running": patrol is not None and patrol.running, "external": self.bus is not None and patrol is None,
-                **(patrol.describe() if patrol is not None else {})}
+                **described}
 
     # ---- page requests -------------------------------------------------------------------
     def handle(self, msg: dict) -> tuple[bool, str]:
@@ -227,6 +238,7 @@ class Mission:
             self.patrol = patrol
             self.bus = patrol.bus
             self._instructions = {k: replace(v, status="pending") for k, v in self._instructions.items()}
+            self._route_status = {}
             if {k: v.instruction() for k, v in sent.items()} != {
                     k: v.instruction() for k, v in self._instructions.items()}:
                 self._resend_all()  # placed, moved or deleted while the patrol was starting
@@ -250,16 +262,24 @@ class Mission:
     # ---- runtime side --------------------------------------------------------------------
     def instruction_progress(self, label: str, status: str) -> None:
         """What the runtime reports of the instruction labelled ``label`` (a runtime
-        ``instruction`` message's status); labels of no marker here (buttons, phrases, a
-        flight's own instructions) are ignored, and so are ``queued`` and ``cancelled`` (a
-        re-sent set is cancelled, then queued again: the marker keeps its status)."""
+        ``instruction`` message's status): a marker's, or one of the patrol's planned route
+        (sent to the page with the session); other labels (buttons, phrases, a flight's own
+        instructions) are ignored, and so are ``queued`` and ``cancelled`` (a re-sent set is
+        cancelled, then queued again: the marker keeps its status)."""
         status = RUNTIME_STATUS.get(status)
         if status is None:
             return
         with self._lock:
             ids = [ins.id for ins in self._instructions.values() if ins.label == label]
+            route = (self.patrol.describe().get("route") if self.patrol is not None else None) or {}
+            on_route = not ids and any(ins["label"] == label for ins in route.get("instructions", ()))
+            changed = on_route and self._route_status.get(label) != status
+            if changed:
+                self._route_status[label] = status
         for instruction_id in ids:
             self.mark(instruction_id, status)
+        if changed:
+            self.on_change("session")
 
     def mark(self, instruction_id: int, status: str) -> None:
         """Record what became of the marker ``instruction_id`` (pending / active / done / missed)."""

@@ -221,23 +221,30 @@ function drawRoute(ctx) {
   station.overlay.route = { points: route.line.length, start: [x0, y0], end: [x1, y1] };
 }
 
-// The route's instruction points: a diamond numbered in flying order, its branch's heading as an arrow.
+// The route's instruction points: a diamond numbered in flying order, its branch's heading as an arrow,
+// teal while pending, then in the marker colours of what became of it (active, done, missed).
+const ROUTE_STATUS_COLOUR = { pending: "#46e6c8", active: "#fff34a", done: "#5fd35f", missed: "#ff7a6a" };
+
 function drawRouteInstructions(ctx) {
-  const route = station.state.route, drawn = [];
+  const route = station.state.route, drawn = [], statuses = [];
   if (route) {
     route.instructions.forEach((ins, i) => {
       const [sx, sy] = toScreen(ins.x_m, ins.y_m);
-      if (ins.yaw_deg !== null) drawArrow(ctx, sx, sy, ins.yaw_deg * Math.PI / 180, 30, "#46e6c8");
+      const status = ins.status || "pending", colour = ROUTE_STATUS_COLOUR[status] || ROUTE_STATUS_COLOUR.pending;
+      if (ins.yaw_deg !== null) drawArrow(ctx, sx, sy, ins.yaw_deg * Math.PI / 180, 30, colour);
       ctx.beginPath(); ctx.moveTo(sx, sy - 11); ctx.lineTo(sx + 11, sy); ctx.lineTo(sx, sy + 11); ctx.lineTo(sx - 11, sy);
-      ctx.closePath(); ctx.fillStyle = "#10332d"; ctx.fill(); ctx.strokeStyle = "#46e6c8"; ctx.lineWidth = 2; ctx.stroke();
-      ctx.fillStyle = "#46e6c8"; ctx.font = "bold 11px system-ui"; ctx.textAlign = "center"; ctx.textBaseline = "middle";
-      ctx.fillText(String(i + 1), sx, sy + 0.5);
+      ctx.closePath(); ctx.fillStyle = "#10332d"; ctx.fill(); ctx.strokeStyle = colour; ctx.lineWidth = 2; ctx.stroke();
+      ctx.fillStyle = colour; ctx.font = "bold 11px system-ui"; ctx.textAlign = "center"; ctx.textBaseline = "middle";
+      ctx.fillText(status === "done" ? "\u2713" : status === "missed" ? "\u2717" : String(i + 1), sx, sy + 0.5);
       ctx.textAlign = "left"; ctx.lineWidth = 3; ctx.strokeStyle = "#10332d";
-      ctx.strokeText(ins.label, sx + 14, sy + 12); ctx.fillText(ins.label, sx + 14, sy + 12);
+      const text = status === "pending" ? ins.label : `${ins.label} (${status})`;
+      ctx.strokeText(text, sx + 14, sy + 12); ctx.fillText(text, sx + 14, sy + 12);
       drawn.push([sx, sy]);
+      statuses.push(status);
     });
   }
   $("map-overlay").dataset.routeInstructions = String(drawn.length);
+  $("map-overlay").dataset.routeStatus = statuses.join(" ");
   return drawn;
 }
 
