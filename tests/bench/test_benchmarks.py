@@ -47,5 +47,6 @@ def test_bench_sim_and_control_run_and_record(tmp_path, capsys):
     text = doc.read_text()
     assert "<!-- bench:sim -->" in text and "<!-- bench:control -->" in text
     assert "Command: `uavpatrol bench control`" in text
+    assert "footage as above with the full look (road surface, shadows, haze), wall clock [frames/s]" in text
     printed = capsys.readouterr().out
     assert "== bench sim" in printed and "== bench control" in printed and f"recorded in {doc}" in printed

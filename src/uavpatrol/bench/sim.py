@@ -1,9 +1,11 @@
 """``uavpatrol bench sim``: simulator speed.
 
 Two figures: observation footage at 1920x1080 written to disk including H.264 encoding
-(the whole ``write_observation`` call, world already loaded, tile cache cold), and
-closed-loop environment steps per second at the network's input resolution 400x225
-with a simple road-following pilot (so that the view keeps moving over new ground).
+(the whole ``write_observation`` call, world already loaded, tile cache cold), plain and
+with the heaviest domain randomisation (:data:`FULL_LOOK`: a road surface repainted,
+shadows and haze in every frame), and closed-loop environment steps per second at the
+network's input resolution 400x225 with a simple road-following pilot (so that the view
+keeps moving over new ground).
 """
 
 from __future__ import annotations
@@ -17,6 +19,14 @@ from uavpatrol.bench import BenchResult
 
 FOOTAGE_TARGET_FPS = 20.0
 ENV_TARGET_STEPS_PER_S = 300.0
+
+
+def full_look():
+    """The costliest look `dataset build --look` can draw: every recording with a repainted road
+    surface (snow, the one with the most texture work), shadows and haze."""
+    from uavpatrol.sim.looks import LookConfig
+
+    return LookConfig(surface_chance=1.0, shadow_chance=1.0, haze_chance=1.0, surfaces=("snow",))
 
 
 def add_arguments(group) -> None:
@@ -46,13 +56,14 @@ class Clock:
                 "main_thread_cpu_s": time.thread_time() - self._thread, "load_before": self.load}
 
 
-def time_footage(world, frames: int) -> dict:
-    """Film ``frames`` frames at 1920x1080 to a temporary folder. ``free_2core_fps`` is what two
-    otherwise idle cores would give: the main thread (rendering) and the rest (encoding) run
-    side by side, so the slower of the main thread's CPU time and half the total bounds it."""
+def time_footage(world, frames: int, look=None) -> dict:
+    """Film ``frames`` frames at 1920x1080 to a temporary folder, with ``look`` (a LookConfig or
+    None). ``free_2core_fps`` is what two otherwise idle cores would give: the main thread
+    (rendering) and the rest (encoding) run side by side, so the slower of the main thread's
+    CPU time and half the total bounds it."""
     from uavpatrol.sim.observe import ObservationConfig, write_observation
 
-    config = ObservationConfig(frames=frames, seed=0)
+    config = ObservationConfig(frames=frames, seed=0, look=look)
     with tempfile.TemporaryDirectory() as tmp:
         clock = Clock()
         write_observation(world, config, Path(tmp) / "footage", progress=False)
@@ -85,6 +96,7 @@ def run(args) -> BenchResult:
 
     world = load_world(args.sim_world)
     footage = time_footage(world, args.sim_frames)
+    looked = time_footage(load_world(args.sim_world), args.sim_frames, full_look())
     env = time_env(load_world(args.sim_world), args.sim_steps)
     rows = [
         ("observation footage 1920x1080, incl. H.264 encoding, wall clock [frames/s]", f"{footage['fps']:.1f}",
@@ -94,6 +106,13 @@ def run(args) -> BenchResult:
         ("  CPU per frame: all threads / rendering thread [ms]",
          f"{1e3 * footage['cpu_s'] / footage['frames']:.1f} / {1e3 * footage['main_thread_cpu_s'] / footage['frames']:.1f}",
          "-"),
+        ("footage as above with the full look (road surface, shadows, haze), wall clock [frames/s]",
+         f"{looked['fps']:.1f}", f">= {FOOTAGE_TARGET_FPS:.0f}"),
+        ("  the same from CPU time, 2 free cores [frames/s]", f"{looked['free_2core_fps']:.1f}",
+         f">= {FOOTAGE_TARGET_FPS:.0f}"),
+        ("  CPU per frame: all threads / rendering thread [ms]",
+         f"{1e3 * looked['cpu_s'] / looked['frames']:.1f} / {1e3 * looked['main_thread_cpu_s'] / looked['frames']:.1f}",
+         "-"),
         ("closed-loop env steps at 400x225, wall clock [steps/s]", f"{env['steps_per_s']:.0f}",
          f">= {ENV_TARGET_STEPS_PER_S:.0f}"),
         ("  the same from CPU time, 1 free core [steps/s]", f"{env['free_core_steps_per_s']:.0f}",
@@ -102,7 +121,8 @@ def run(args) -> BenchResult:
     notes = [
         f"world {world.name}; footage: {footage['frames']} frames in {footage['seconds']:.1f} s "
         f"(load average {footage['load_before']:.1f} before), rendering in the main thread, {footage['encoder']} "
-        "in a second thread, tile cache cold at the start",
+        "in a second thread, tile cache cold at the start; with the full look "
+        f"{looked['frames']} frames in {looked['seconds']:.1f} s (load average {looked['load_before']:.1f} before)",
         f"env: {env['steps']} steps in {env['seconds']:.1f} s (load average {env['load_before']:.1f} before), "
         f"road-following pilot at 5 m/s, {env['travelled_m']:.0f} m flown, {env['resets']} resets, "
         "photometric effects on",
@@ -112,5 +132,7 @@ def run(args) -> BenchResult:
     return BenchResult("sim", "Simulator speed", rows, notes,
                        numbers={"footage_fps": round(footage["fps"], 2),
                                 "footage_free_2core_fps": round(footage["free_2core_fps"], 2),
+                                "footage_look_fps": round(looked["fps"], 2),
+                                "footage_look_free_2core_fps": round(looked["free_2core_fps"], 2),
                                 "env_steps_per_s": round(env["steps_per_s"], 1),
                                 "env_free_core_steps_per_s": round(env["free_core_steps_per_s"], 1)})
