@@ -77,7 +77,7 @@ def test_quiet_everywhere_and_no_progress_is_its_hidden_older_name(parser):
         if "--quiet" in options:
             assert options["--quiet"].dest == "quiet"
             with_quiet.append(" ".join(path[1:]))
-    assert {"simulate observe", "label run", "dataset build", "patrol run", "evaluate", "train", "test-views",
+    assert {"simulate observe", "label run", "dataset build", "patrol run", "patrol bench", "evaluate", "train", "test-views",
             "branch-recall"} <= set(with_quiet)
     old = parser.parse_args(canonical_argv(parser, ["patrol", "--world", "3", "--out", "o", "--no-progress"]))
     assert old.quiet is True

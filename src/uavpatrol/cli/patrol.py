@@ -92,6 +92,7 @@ def register(subparsers) -> None:
     bench.add_argument("--corner-instructions", action="store_true",
                        help="also give every route a map instruction on each sharp corner it turns at (one road "
                             "turning 45 deg or more), as a user who knows the road would; not the issue's protocol")
+    add_quiet(bench)
     bench.set_defaults(handler=run_bench)
 
     compare = commands.add_parser(
@@ -168,7 +169,7 @@ def run_bench(args: argparse.Namespace) -> int:
                          tuning=args.tuning, edge_refinement=args.edge_refinement,
                          noise_seeds=args.noise_seeds, jobs=args.jobs, controller=controller,
                          first_noise_draw=args.first_noise_draw, corners=args.corner_instructions,
-                         road_files=args.road_files, highways=_highways(args.highways))
+                         road_files=args.road_files, highways=_highways(args.highways), progress=not args.quiet)
     print(table)
     print(f"written to {args.out}")
     failed = json.loads((args.out / "table.json").read_text())["failure_pictures"]
