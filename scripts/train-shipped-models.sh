@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduces the models shipped in src/uavpatrol/assets (see docs/model-card.md):
 # simulator footage -> auto-labels (never simulator truth) -> UAVPatrolNet and the baselines.
-# About 6.5 hours on a 2-core CPU (data ~2 h, UPN+DroNet ~2.5 h, UPN stages 3-5 ~13 + 15 + 25 min, TrailNet ~40 min). Every
+# About 6.5 hours on a 2-core CPU (data ~2 h, UPN+DroNet ~2.5 h, UPN steps 3-5 ~13 + 15 + 25 min, TrailNet ~40 min). Every
 # step resumes when run again. TrailNet is still the earlier run on the first 18 recordings.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,26 +20,26 @@ DATA=(runs/data/train/*/labeled runs/data/train-j/*/labeled)
 # thread each, ~2.5 h on 2 cores): 7 epochs of a 10-epoch cosine schedule at lr 1e-3 on
 # every 2nd frame, direction-balanced sampling (--balance 0.5), no rotation; then 6 epochs
 # (cosine from 5e-4) with rotation augmentation (+-12 deg) from the last weights.
-STAGE1=(--batch-size 32 --val-fraction 0.15 --frame-step 2 --epochs 10 --lr 1e-3 --lr-schedule cosine
+STEP1=(--batch-size 32 --val-fraction 0.15 --frame-step 2 --epochs 10 --lr 1e-3 --lr-schedule cosine
         --balance 0.5 --max-rotation 0 --threads 1 --seed 0 --no-progress)
-STAGE2=(--batch-size 32 --val-fraction 0.15 --frame-step 2 --epochs 6 --lr 5e-4 --lr-schedule cosine
+STEP2=(--batch-size 32 --val-fraction 0.15 --frame-step 2 --epochs 6 --lr 5e-4 --lr-schedule cosine
         --balance 0.5 --max-rotation 12 --threads 1 --seed 1 --no-progress)
 UPN_ARGS=(--model-arg head_channels=16 --model-arg "direction_hidden=[256,100]" --model-arg translation_hidden=256)
-# Stage 1 was stopped after epoch 7 (last.pt) to make time for stage 2; a run of all 10
+# Step 1 was stopped after epoch 7 (last.pt) to make time for step 2; a run of all 10
 # epochs is the reproducible choice when time allows.
-$U train --data "${DATA[@]}" --model uavpatrolnet "${UPN_ARGS[@]}" --out runs/models2/uavpatrolnet "${STAGE1[@]}" &
-$U train --data "${DATA[@]}" --model dronet --out runs/models2/dronet "${STAGE1[@]}" &
+$U train --data "${DATA[@]}" --model uavpatrolnet "${UPN_ARGS[@]}" --out runs/models2/uavpatrolnet "${STEP1[@]}" &
+$U train --data "${DATA[@]}" --model dronet --out runs/models2/dronet "${STEP1[@]}" &
 wait
 $U train --data "${DATA[@]}" --model uavpatrolnet --init runs/models2/uavpatrolnet/last.pt \
-    --out runs/models2/uavpatrolnet-rot "${STAGE2[@]}" &
+    --out runs/models2/uavpatrolnet-rot "${STEP2[@]}" &
 $U train --data "${DATA[@]}" --model dronet --init runs/models2/dronet/last.pt \
-    --out runs/models2/dronet-rot "${STAGE2[@]}" &
+    --out runs/models2/dronet-rot "${STEP2[@]}" &
 wait
 
-# UAVPatrolNet stage 3 (shipped since session 10): 32 walks that start 5-20 m before a sharp
+# UAVPatrolNet step 3: 32 walks that start 5-20 m before a sharp
 # bend (seeds 300-331) and 24 junction walks that go straight on wherever a road does (seeds
 # 340-363; world 342's walk gets no labels and train leaves it out with a warning), then 3
-# epochs (cosine from 2.5e-4) from stage 2's weights on all the recordings.
+# epochs (cosine from 2.5e-4) from step 2's weights on all the recordings.
 $U dataset build --worlds 300-331 --frames 600 --bends --seed 300 --altitudes 50,60,70,60 --pitches 0,0,0,15 \
     --out runs/data/train-b
 $U dataset build --worlds 340-363 --frames 600 --junctions --straight-on --seed 340 --altitudes 50,60,70,60 \
@@ -49,8 +49,8 @@ $U train --data "${DATA[@]}" runs/data/train-b/*/labeled runs/data/train-s/*/lab
     --val-fraction 0.15 --frame-step 2 --epochs 3 --lr 2.5e-4 --lr-schedule cosine --balance 0.5 \
     --max-rotation 12 --threads 2 --seed 2 --no-progress
 
-# UAVPatrolNet stage 4 (shipped since session 18): 48 more walks round sharp bends (seeds 600-647;
-# world 642's walk gets no labels), then 3 epochs (cosine from 1.5e-4) from stage 3's weights on
+# UAVPatrolNet step 4: 48 more walks round sharp bends (seeds 600-647;
+# world 642's walk gets no labels), then 3 epochs (cosine from 1.5e-4) from step 3's weights on
 # all the recordings; the lowest validation loss (epoch 2) is exported.
 $U dataset build --worlds 600-647 --frames 600 --bends --seed 600 --altitudes 50,60,70,60 --pitches 0,0,0,15 \
     --out runs/data/bends18
@@ -59,9 +59,9 @@ $U train --data "${DATA[@]}" runs/data/train-b/*/labeled runs/data/train-s/*/lab
     --batch-size 32 --val-fraction 0.15 --frame-step 2 --epochs 3 --lr 1.5e-4 --lr-schedule cosine --balance 0.5 \
     --max-rotation 12 --threads 2 --seed 18 --no-progress
 
-# UAVPatrolNet stage 5 (shipped since session 20): 48 more walks round sharp bends (seeds 650-697;
+# UAVPatrolNet step 5: 48 more walks round sharp bends (seeds 650-697;
 # world 680's walk gets no labels) and 24 more junction walks that go straight on (seeds 700-723),
-# then 3 epochs (cosine from 1e-4) from stage 4's weights on all the recordings; the lowest
+# then 3 epochs (cosine from 1e-4) from step 4's weights on all the recordings; the lowest
 # validation loss (epoch 2) is exported.
 $U dataset build --worlds 650-697 --frames 600 --bends --seed 650 --altitudes 50,60,70,60 --pitches 0,0,0,15 \
     --out runs/data/bends19
