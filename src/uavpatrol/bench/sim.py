@@ -2,7 +2,7 @@
 
 Two figures: observation footage at 1920x1080 written to disk including H.264 encoding
 (the whole ``write_observation`` call, world already loaded, tile cache cold), plain and
-with the heaviest domain randomisation (:data:`FULL_LOOK`: a road surface repainted,
+with the heaviest domain randomisation (:func:`full_look`: a road surface repainted,
 shadows and haze in every frame), and closed-loop environment steps per second at the
 network's input resolution 400x225 with a simple road-following pilot (so that the view
 keeps moving over new ground).
