@@ -9,7 +9,7 @@ import pytest
 from uavpatrol.evaluation.real_imagery import write_ground_geotiff
 from uavpatrol.evaluation.testset import load_test_set
 from uavpatrol.evaluation.views import (
-    VIEW_COLUMNS, ViewsConfig, flight_pose, flight_view_labels, nearest_on_polyline, write_views,
+    VIEW_COLUMNS, ViewsConfig, flight_pose, flight_view_labels, nearest_on_polyline, walk_views, write_views,
 )
 from uavpatrol.geometry.camera import CameraIntrinsics, CameraPose, project_ground_points
 from uavpatrol.geometry.view import flight_view
@@ -93,3 +93,46 @@ def test_views_config_refuses_bad_ranges():
         ViewsConfig(walks=1, pitch_deg=(0.0, 60.0))
     with pytest.raises(ValueError):
         ViewsConfig(walks=0)
+
+
+@pytest.fixture
+def corner_world(tmp_path):
+    """A 300 m square photo in UTM zone 13N with one L-corner: a road from the west turning north at the centre."""
+    east0, north0, gsd = 487500.0, 4443500.0, 0.5
+    image = np.full((600, 600, 3), 110, np.uint8)
+    image[290:310, 40:310] = 60
+    image[40:310, 290:310] = 60
+    tif = write_ground_geotiff(tmp_path / "ground.tif", image, (gsd, gsd), (0.0, 0.0, 0.0, east0, north0, 0.0))
+    centre_e, centre_n = east0 + 150.0, north0 - 150.0
+    lat, lon = utm_to_lat_lon(np.array([centre_e - 130, centre_e, centre_e]),
+                              np.array([centre_n, centre_n, centre_n + 130]), 13)
+    feature = {"type": "Feature", "properties": {"width": "10"},
+               "geometry": {"type": "LineString", "coordinates": np.stack([lon, lat], 1).tolist()}}
+    roads = tmp_path / "corner.geojson"
+    roads.write_text(json.dumps({"type": "FeatureCollection", "features": [feature]}))
+    return load_world(str(roads), orthophoto=str(tif))
+
+
+def _directions(world, **config):
+    base = dict(walks=6, views_per_walk=8, view_every_s=1.0, altitude_m=(50.0, 50.0), pitch_deg=(0.0, 0.0),
+                max_yaw_error_deg=0.0, max_offset_frac=0.0, junction_share=0.0, bend_share=1.0,
+                bend_lead_m=(2.0, 4.0), seed=5)
+    views = [row for walk in range(base["walks"])
+             for _, row in walk_views(world, ViewsConfig(**{**base, **config}), walk)]
+    return np.array([float(row["direction"]) for row in views])
+
+
+def test_a_lagging_yaw_shows_the_corner_across_the_view(corner_world):
+    # Camera along the walker: the road under the band turns with it, never far from straight ahead.
+    # Facing where the walker faced up to 4 s before: some views see the new road at 60 deg or more.
+    now, lagging = _directions(corner_world), _directions(corner_world, max_yaw_lag_s=4.0)
+    assert len(now) >= 30 and len(lagging) >= 30
+    assert np.max(np.abs(now)) < 0.5 <= np.max(np.abs(lagging))
+    assert np.sum(np.abs(lagging) >= 2 / 3) >= 3
+
+
+def test_views_config_refuses_shares_above_one():
+    with pytest.raises(ValueError, match="bend_share"):
+        ViewsConfig(walks=1, junction_share=0.6, bend_share=0.5)
+    with pytest.raises(ValueError, match="max_yaw_lag_s"):
+        ViewsConfig(walks=1, max_yaw_lag_s=-1.0)

@@ -3,7 +3,7 @@
 The views are what the network sees in flight: the band of the camera frame cut by
 :func:`uavpatrol.data.preprocess.cut_flight_view` (bottom edge on the frame's centre row),
 resized to 400x100. Walks of the simulator's navigator give places along the roads (and
-into junctions: a share of the walks starts a few metres before one); every
+into junctions and sharp bends: a share of the walks starts a few metres before one); every
 ``view_every_s`` a camera is put there at flight geometry: altitude and pitch drawn per
 walk (40-100 m, 0-30 deg from nadir by default; the field of view too, if given a range), yaw off the walking direction by up to
 ``max_yaw_error_deg`` and the band's bottom centre off the walker by up to
@@ -67,6 +67,13 @@ class ViewsConfig:
     junction_share: float = 0.5
     """Share of the walks that start ``junction_lead_m`` before a junction."""
     junction_lead_m: tuple[float, float] = (2.0, 25.0)
+    bend_share: float = 0.0
+    """Share of the walks that start ``bend_lead_m`` before a sharp bend (L-corners; drawn after the junction
+    share, so walks into junctions stay as they are)."""
+    bend_lead_m: tuple[float, float] = (0.0, 8.0)
+    max_yaw_lag_s: float = 0.0
+    """The camera faces the way the walker faced up to this long before the view (drawn per view): a drone's
+    yaw lags the road, so at a corner its view shows the new road across while it still faces the old one."""
     width_px: int = 1920
     height_px: int = 1080
     hfov_deg: tuple[float, float] = (70.0, 70.0)
@@ -84,14 +91,16 @@ class ViewsConfig:
         if not (0 < self.altitude_m[0] <= self.altitude_m[1] and 0 <= self.pitch_deg[0] <= self.pitch_deg[1] <= 45):
             raise ValueError(f"altitudes {self.altitude_m} m and pitches {self.pitch_deg} deg must be ordered "
                              "ranges, altitudes positive, pitches in [0, 45]")
-        if not (0.0 <= self.junction_share <= 1.0 and 0.0 <= self.max_offset_frac <= 1.0):
-            raise ValueError(f"junction_share and max_offset_frac must lie in [0, 1], got "
-                             f"{self.junction_share}, {self.max_offset_frac}")
+        if not (0.0 <= self.junction_share <= 1.0 and 0.0 <= self.bend_share <= 1.0 - self.junction_share
+                and 0.0 <= self.max_offset_frac <= 1.0):
+            raise ValueError(f"junction_share, bend_share and their sum and max_offset_frac must lie in [0, 1], got "
+                             f"{self.junction_share}, {self.bend_share}, {self.max_offset_frac}")
         if not 1.0 < self.hfov_deg[0] <= self.hfov_deg[1] < 170.0:
             raise ValueError(f"hfov_deg must be an ordered range inside (1, 170), got {self.hfov_deg}")
-        if not (self.view_every_s > 0 and 0 < self.walk_step_s <= self.view_every_s and self.max_yaw_error_deg >= 0):
+        if not (self.view_every_s > 0 and 0 < self.walk_step_s <= self.view_every_s and self.max_yaw_error_deg >= 0
+                and self.max_yaw_lag_s >= 0):
             raise ValueError("view_every_s and walk_step_s must be positive (step <= view interval), "
-                             "max_yaw_error_deg >= 0")
+                             "max_yaw_error_deg and max_yaw_lag_s >= 0")
 
 
 
@@ -165,9 +174,12 @@ def walk_views(world, config: ViewsConfig, walk: int) -> list[tuple[np.ndarray, 
         np.random.default_rng(s) for s in np.random.SeedSequence([config.seed, walk]).spawn(4))
     altitude = float(pose_rng.uniform(*config.altitude_m))
     pitch = math.radians(float(pose_rng.uniform(*config.pitch_deg)))
-    into_junction = pose_rng.random() < config.junction_share and bool(world.roads.junctions())
-    navigator = Navigator(world.roads, NavigatorConfig(), walk_rng,
-                          junction_lead_m=config.junction_lead_m if into_junction else None)
+    lead_draw = pose_rng.random()
+    into_junction = lead_draw < config.junction_share and bool(world.roads.junctions())
+    into_bend = not into_junction and config.junction_share <= lead_draw < config.junction_share + config.bend_share
+    lead = config.junction_lead_m if into_junction else config.bend_lead_m if into_bend else None
+    navigator = Navigator(world.roads, NavigatorConfig(), walk_rng, junction_lead_m=lead,
+                          lead_into="bend" if into_bend else "junction")
     lo, hi = config.hfov_deg
     hfov = lo if lo == hi else float(pose_rng.uniform(lo, hi))
     intrinsics = CameraIntrinsics.from_hfov(config.width_px, config.height_px, hfov)
@@ -178,10 +190,15 @@ def walk_views(world, config: ViewsConfig, walk: int) -> list[tuple[np.ndarray, 
                                                   navigator.state.position_m, world.roads)
     half_width_m = altitude / math.cos(pitch) * math.tan(math.radians(hfov) / 2)
     steps = max(1, round(config.view_every_s / config.walk_step_s))
+    headings = [navigator.state.heading_rad]  # one per walk step, latest last
     out = []
     for index in range(config.views_per_walk):
         walker = navigator.state
-        yaw = float(wrap_angle_rad(walker.heading_rad + math.radians(
+        facing = walker.heading_rad
+        if config.max_yaw_lag_s > 0:
+            lag_steps = round(float(pose_rng.uniform(0.0, config.max_yaw_lag_s)) / config.walk_step_s)
+            facing = headings[max(0, len(headings) - 1 - lag_steps)]
+        yaw = float(wrap_angle_rad(facing + math.radians(
             pose_rng.uniform(-config.max_yaw_error_deg, config.max_yaw_error_deg))))
         offset = pose_rng.uniform(-config.max_offset_frac, config.max_offset_frac) * half_width_m
         target = walker.position_m + offset * np.array([math.sin(yaw), -math.cos(yaw)])
@@ -203,6 +220,7 @@ def walk_views(world, config: ViewsConfig, walk: int) -> list[tuple[np.ndarray, 
             }))
         for _ in range(steps):
             navigator.step(config.walk_step_s)
+            headings.append(navigator.state.heading_rad)
     return out
 
 
