@@ -41,6 +41,9 @@ def test_randomised_training_views_at_a_chosen_size_and_spacing(tmp_path, capsys
 @pytest.mark.parametrize("args, message", [
     (["--size", "320"], "--size '320' is not WIDTHxHEIGHT in pixels"),
     (["--view-every", "0"], "--view-every must be positive seconds, got 0.0"),
+    (["--yaw-lag", "-1"], "--yaw-lag must be zero or positive seconds, got -1.0"),
+    (["--straight-on", "2"], "--straight-on is a chance in [0, 1], got 2.0"),
+    (["--junction-share", "0.8", "--bend-share", "0.5"], "add up to at most 1"),
 ])
 def test_bad_view_options_say_what_is_wrong(tmp_path, capsys, args, message):
     assert main(["test-views", "--worlds", "7", "--out", str(tmp_path / "v"), *args]) != 0

@@ -136,3 +136,5 @@ def test_views_config_refuses_shares_above_one():
         ViewsConfig(walks=1, junction_share=0.6, bend_share=0.5)
     with pytest.raises(ValueError, match="max_yaw_lag_s"):
         ViewsConfig(walks=1, max_yaw_lag_s=-1.0)
+    with pytest.raises(ValueError, match="straight_on"):
+        ViewsConfig(walks=1, straight_on=1.5)

@@ -40,6 +40,9 @@ def register(subparsers) -> None:
     views.add_argument("--yaw-lag", type=float, default=0.0, metavar="S",
                        help="the camera faces the way the walker faced up to S seconds before each view, as a "
                             "drone's yaw lags the road at corners (default 0: the walker's heading now)")
+    views.add_argument("--straight-on", type=float, default=0.0, metavar="P",
+                       help="chance that the walker goes straight on at a junction where a road does (default 0: "
+                            "a random branch; as `dataset build --straight-on` at 1)")
     views.add_argument("--seed", type=int, default=0,
                        help="seed of the walks and camera draws; world k of the list uses SEED + k (default 0)")
     add_quiet(views)
@@ -74,6 +77,8 @@ def run_views(args: argparse.Namespace) -> int:
         raise UserError(f"--view-every must be positive seconds, got {args.view_every}")
     if args.yaw_lag < 0:
         raise UserError(f"--yaw-lag must be zero or positive seconds, got {args.yaw_lag}")
+    if not 0.0 <= args.straight_on <= 1.0:
+        raise UserError(f"--straight-on is a chance in [0, 1], got {args.straight_on}")
     camera = {}
     if args.look:
         if args.longmont is not None:
@@ -91,13 +96,14 @@ def run_views(args: argparse.Namespace) -> int:
         share = 1.0 if args.junction_share is None else args.junction_share
         worlds = [(f"world-{seed}", lambda seed=seed: procedural_world(seed), True)
                   for seed in parse_seed_ranges(args.worlds)]
-    if not (0.0 <= args.bend_share <= 1.0 - share):
+    if not (0.0 <= args.bend_share and args.bend_share + share <= 1.0 + 1e-9):
         raise UserError(f"--bend-share {args.bend_share} and --junction-share {share} must each lie in [0, 1] and "
                         "add up to at most 1: give a smaller --junction-share")
     total = 0
     for index, (name, make, effects) in enumerate(worlds):
         config = ViewsConfig(walks=args.walks, views_per_walk=args.views_per_walk, view_every_s=args.view_every,
                              junction_share=share, bend_share=args.bend_share, max_yaw_lag_s=args.yaw_lag,
+                             straight_on=args.straight_on,
                              width_px=width, height_px=height, camera_effects=effects,
                              seed=args.seed + index, **camera)
         count = write_views(make(), config, args.out / name, progress=not args.quiet)

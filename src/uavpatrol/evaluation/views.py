@@ -71,6 +71,8 @@ class ViewsConfig:
     """Share of the walks that start ``bend_lead_m`` before a sharp bend (L-corners; drawn after the junction
     share, so walks into junctions stay as they are)."""
     bend_lead_m: tuple[float, float] = (0.0, 8.0)
+    straight_on: float = 0.0
+    """Chance that the walker goes straight on at a junction where a road does (``NavigatorConfig.straight_on``)."""
     max_yaw_lag_s: float = 0.0
     """The camera faces the way the walker faced up to this long before the view (drawn per view): a drone's
     yaw lags the road, so at a corner its view shows the new road across while it still faces the old one."""
@@ -91,16 +93,16 @@ class ViewsConfig:
         if not (0 < self.altitude_m[0] <= self.altitude_m[1] and 0 <= self.pitch_deg[0] <= self.pitch_deg[1] <= 45):
             raise ValueError(f"altitudes {self.altitude_m} m and pitches {self.pitch_deg} deg must be ordered "
                              "ranges, altitudes positive, pitches in [0, 45]")
-        if not (0.0 <= self.junction_share <= 1.0 and 0.0 <= self.bend_share <= 1.0 - self.junction_share
-                and 0.0 <= self.max_offset_frac <= 1.0):
+        shares = (self.junction_share, self.bend_share)
+        if not (min(shares) >= 0.0 and sum(shares) <= 1.0 + 1e-9 and 0.0 <= self.max_offset_frac <= 1.0):
             raise ValueError(f"junction_share, bend_share and their sum and max_offset_frac must lie in [0, 1], got "
                              f"{self.junction_share}, {self.bend_share}, {self.max_offset_frac}")
         if not 1.0 < self.hfov_deg[0] <= self.hfov_deg[1] < 170.0:
             raise ValueError(f"hfov_deg must be an ordered range inside (1, 170), got {self.hfov_deg}")
         if not (self.view_every_s > 0 and 0 < self.walk_step_s <= self.view_every_s and self.max_yaw_error_deg >= 0
-                and self.max_yaw_lag_s >= 0):
+                and self.max_yaw_lag_s >= 0 and 0.0 <= self.straight_on <= 1.0):
             raise ValueError("view_every_s and walk_step_s must be positive (step <= view interval), "
-                             "max_yaw_error_deg and max_yaw_lag_s >= 0")
+                             "max_yaw_error_deg and max_yaw_lag_s >= 0, straight_on in [0, 1]")
 
 
 
@@ -178,8 +180,8 @@ def walk_views(world, config: ViewsConfig, walk: int) -> list[tuple[np.ndarray, 
     into_junction = lead_draw < config.junction_share and bool(world.roads.junctions())
     into_bend = not into_junction and config.junction_share <= lead_draw < config.junction_share + config.bend_share
     lead = config.junction_lead_m if into_junction else config.bend_lead_m if into_bend else None
-    navigator = Navigator(world.roads, NavigatorConfig(), walk_rng, junction_lead_m=lead,
-                          lead_into="bend" if into_bend else "junction")
+    navigator = Navigator(world.roads, NavigatorConfig(straight_on=config.straight_on), walk_rng,
+                          junction_lead_m=lead, lead_into="bend" if into_bend else "junction")
     lo, hi = config.hfov_deg
     hfov = lo if lo == hi else float(pose_rng.uniform(lo, hi))
     intrinsics = CameraIntrinsics.from_hfov(config.width_px, config.height_px, hfov)
