@@ -48,23 +48,31 @@ def test_nearest_point_on_a_polyline():
     assert heading == pytest.approx(math.pi / 2)
 
 
-@pytest.fixture
-def photo_world(tmp_path):
-    """A 300 m square photo in UTM zone 13N with a dark crossing painted on it, and its roads as GeoJSON."""
+def photo_world_of(tmp_path, name: str, dark_px, lines_m):
+    """A 300 m square photo in UTM zone 13N (grey, 0.5 m a pixel) with the rectangles ``dark_px`` (row and column
+    slices) painted dark, under the roads ``lines_m``: polylines [m] east and north of the photo's centre."""
     east0, north0, gsd = 487500.0, 4443500.0, 0.5
     image = np.full((600, 600, 3), 110, np.uint8)
-    image[290:310, 60:540] = 60
-    image[60:540, 290:310] = 60
+    for rows, cols in dark_px:
+        image[rows, cols] = 60
     tif = write_ground_geotiff(tmp_path / "ground.tif", image, (gsd, gsd), (0.0, 0.0, 0.0, east0, north0, 0.0))
     centre_e, centre_n = east0 + 150.0, north0 - 150.0
     features = []
-    for de, dn in ((120, 0), (-120, 0), (0, 120), (0, -120)):
-        lat, lon = utm_to_lat_lon(np.array([centre_e, centre_e + de]), np.array([centre_n, centre_n + dn]), 13)
+    for line in lines_m:
+        line = np.asarray(line, float)
+        lat, lon = utm_to_lat_lon(centre_e + line[:, 0], centre_n + line[:, 1], 13)
         features.append({"type": "Feature", "properties": {"width": "10"},
                          "geometry": {"type": "LineString", "coordinates": np.stack([lon, lat], 1).tolist()}})
-    roads = tmp_path / "cross.geojson"
+    roads = tmp_path / f"{name}.geojson"
     roads.write_text(json.dumps({"type": "FeatureCollection", "features": features}))
     return load_world(str(roads), orthophoto=str(tif))
+
+
+@pytest.fixture
+def photo_world(tmp_path):
+    """A dark crossing of four 120 m roads at the photo's centre."""
+    return photo_world_of(tmp_path, "cross", [(slice(290, 310), slice(60, 540)), (slice(60, 540), slice(290, 310))],
+                          [[(0, 0), (de, dn)] for de, dn in ((120, 0), (-120, 0), (0, 120), (0, -120))])
 
 
 def test_views_of_a_photo_world_are_a_test_folder(tmp_path, photo_world):
@@ -97,20 +105,9 @@ def test_views_config_refuses_bad_ranges():
 
 @pytest.fixture
 def corner_world(tmp_path):
-    """A 300 m square photo in UTM zone 13N with one L-corner: a road from the west turning north at the centre."""
-    east0, north0, gsd = 487500.0, 4443500.0, 0.5
-    image = np.full((600, 600, 3), 110, np.uint8)
-    image[290:310, 40:310] = 60
-    image[40:310, 290:310] = 60
-    tif = write_ground_geotiff(tmp_path / "ground.tif", image, (gsd, gsd), (0.0, 0.0, 0.0, east0, north0, 0.0))
-    centre_e, centre_n = east0 + 150.0, north0 - 150.0
-    lat, lon = utm_to_lat_lon(np.array([centre_e - 130, centre_e, centre_e]),
-                              np.array([centre_n, centre_n, centre_n + 130]), 13)
-    feature = {"type": "Feature", "properties": {"width": "10"},
-               "geometry": {"type": "LineString", "coordinates": np.stack([lon, lat], 1).tolist()}}
-    roads = tmp_path / "corner.geojson"
-    roads.write_text(json.dumps({"type": "FeatureCollection", "features": [feature]}))
-    return load_world(str(roads), orthophoto=str(tif))
+    """One L-corner: a road from the west turning north at the photo's centre."""
+    return photo_world_of(tmp_path, "corner", [(slice(290, 310), slice(40, 310)), (slice(40, 310), slice(290, 310))],
+                          [[(-130, 0), (0, 0), (0, 130)]])
 
 
 def _directions(world, **config):
