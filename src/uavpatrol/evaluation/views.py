@@ -5,7 +5,8 @@ The views are what the network sees in flight: the band of the camera frame cut 
 resized to 400x100. Walks of the simulator's navigator give places along the roads (and
 into junctions and sharp bends: a share of the walks starts a few metres before one); every
 ``view_every_s`` a camera is put there at flight geometry: altitude and pitch drawn per
-walk (40-100 m, 0-30 deg from nadir by default; the field of view too, if given a range), yaw off the walking direction by up to
+walk (40-100 m, 0-30 deg from nadir by default; the field of view too, if given a range), yaw off the walking
+direction (or off the way the walker faced up to ``max_yaw_lag_s`` before) by up to
 ``max_yaw_error_deg`` and the band's bottom centre off the walker by up to
 ``max_offset_frac`` of the band's half width on the ground, both drawn per view. The
 labels are exact, from the road centre lines: the walker's road at its point nearest to
