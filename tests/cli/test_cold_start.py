@@ -42,8 +42,10 @@ def test_argument_errors_load_no_heavy_library():
 
 
 def test_the_clis_copies_of_library_constants_match_the_library():
-    from uavpatrol.cli import evaluate, label
+    from uavpatrol.cli import evaluate, label, train
     from uavpatrol.evaluation.runner import DEFAULT_BATCH_SIZE
     from uavpatrol.labeling.pipeline import METHODS
+    from uavpatrol.training.losses import LossConfig
 
     assert label.METHODS == METHODS and evaluate.BATCH_SIZE == DEFAULT_BATCH_SIZE
+    assert train.BRANCH_WEIGHT == LossConfig().branch_weight

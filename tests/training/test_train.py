@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+from uavpatrol.cli.main import main
 from uavpatrol.data.augment import AugmentConfig
 from uavpatrol.data.synthetic import write_recording
 from uavpatrol.errors import UserError
@@ -183,3 +184,9 @@ def test_a_run_from_before_a_new_loss_setting_resumes_and_branch_targets_train(r
         for folder in recordings:
             (Path(folder) / "branches.csv").unlink()
     assert np.isfinite(summary["history"][0]["train_loss"])
+
+
+def test_a_negative_branch_weight_is_refused_in_one_line(tmp_path, capsys):
+    assert main(["train", "--data", str(tmp_path), "--out", str(tmp_path / "run"), "--branch-weight", "-1"]) != 0
+    assert "branch_weight must be >= 0, got -1.0 (check --direction-weight, --translation-weight, --branch-weight" \
+        in capsys.readouterr().err

@@ -31,6 +31,9 @@ def parse_model_arg(text: str) -> tuple[str, object]:
         return key, value
 
 
+BRANCH_WEIGHT = 0.8
+"""``training.losses.LossConfig.branch_weight``, copied so that ``--help`` loads no torch."""
+
 def register(subparsers) -> None:
     p = subparsers.add_parser("train", help="train a model on labeled folders", epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -54,6 +57,9 @@ def register(subparsers) -> None:
     p.add_argument("--direction-weight", type=float, default=1.0, help="weight of the direction loss (default 1)")
     p.add_argument("--translation-weight", type=float, default=1.0,
                    help="weight of the translation loss (default 1)")
+    p.add_argument("--branch-weight", type=float, default=BRANCH_WEIGHT,
+                   help="weight of each branch target of a frame before a junction against its label's 1 (default "
+                        "0.8: at a 3-branch crossing the label's road keeps 0.38 of the mixture, the others 0.31)")
     p.add_argument("--no-augment", action="store_true", help="train on the views as they are")
     p.add_argument("--max-rotation", type=float, default=12.0, metavar="DEG",
                    help="rotation augmentation range +-DEG, as if the drone had yawed (default 12; 0 = off)")
@@ -81,10 +87,12 @@ def run(args: argparse.Namespace) -> int:
     from uavpatrol.training.run import TrainConfig, train
 
     try:
-        loss = LossConfig(direction_weight=args.direction_weight, translation_weight=args.translation_weight)
+        loss = LossConfig(direction_weight=args.direction_weight, translation_weight=args.translation_weight,
+                          branch_weight=args.branch_weight)
         augment = AugmentConfig(enabled=not args.no_augment, max_rotation_deg=args.max_rotation)
     except ValueError as exc:
-        raise UserError(f"{exc} (check --direction-weight, --translation-weight and --max-rotation)") from exc
+        raise UserError(f"{exc} (check --direction-weight, --translation-weight, --branch-weight and "
+                        "--max-rotation)") from exc
     model_args = dict(args.model_arg)
     if args.init and not model_args:
         from uavpatrol.models.checkpoint import read_checkpoint, resolve_checkpoint_path
