@@ -34,6 +34,7 @@ def parse_model_arg(text: str) -> tuple[str, object]:
 BRANCH_WEIGHT = 0.8
 """``training.losses.LossConfig.branch_weight``, copied so that ``--help`` loads no torch."""
 
+
 def register(subparsers) -> None:
     p = subparsers.add_parser("train", help="train a model on labeled folders", epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
