@@ -7,6 +7,7 @@ import math
 import pytest
 
 from uavpatrol.cli.main import main
+from uavpatrol.data.dataset import load_recording
 from uavpatrol.video import video_info
 
 CENTRE = (8.5456, 47.3977)  # lon, lat
@@ -96,10 +97,41 @@ def test_the_shipped_network_flies_with_and_without_the_edge_refinement(world_fi
     assert reports["refined"]["direction_score"] != reports["raw"]["direction_score"]
 
 
+def test_a_patrol_records_the_views_it_flew_through_labelled_from_the_route(world_file, tmp_path):
+    out = tmp_path / "recorded"
+    assert main(["patrol", "--world", str(world_file), "--model", "oracle", "--route-length", "300", "--turns", "1",
+                 "--seed", "5", "--map-px", "0", "--no-video", "--record-views", "4", "--out", str(out),
+                 "--no-progress"]) == 0
+    report = json.loads((out / "report.json").read_text())
+    recording = load_recording(out / "views")
+    # the oracle never leaves the route: every 4th frame is kept, as the network saw it
+    assert report["views"] == len(recording) == math.ceil(report["frames"] / 4)
+    assert recording.frames.tolist() == list(range(0, report["frames"], 4))
+    assert recording.views.shape[1:] == (100, 400, 3)
+    with open(out / "views" / "labels.csv") as f:
+        rows = list(csv.DictReader(f))
+    along = [r for r in rows if not r["junction_m"] and abs(float(r["yaw_error_deg"])) < 3]
+    assert len(along) > 20
+    # flying along an arm: the road straight ahead, under the drone (GPS noise keeps it within a metre or two)
+    assert max(abs(float(r["direction"])) for r in along) < 0.08
+    assert max(abs(float(r["translation"])) for r in along) < 0.15
+    # before the X-junction every visible branch is a target: the two side arms at about +-90 deg
+    before = [r for r in rows if r["junction_degree"] == "4" and float(r["junction_m"]) > 10]
+    assert before
+    for r in before:
+        branches = [float(b) for b in r["branches"].split()]
+        assert min(branches) < -0.85 and max(branches) > 0.85
+    # the instructed turn: the labelled road swings from straight ahead to the side the route turns to
+    turn = max(rows, key=lambda r: abs(float(r["direction"])))
+    assert abs(float(turn["direction"])) > 0.5
+    assert float(turn["yaw_error_deg"]) * float(turn["direction"]) < 0  # the route lies the way the drone must yaw
+
+
 @pytest.mark.parametrize("extra,message", [
     (["--model", "no/such/model.onnx"], "model no/such/model.onnx does not exist"),
     (["--model", "oracle", "--route", "missing.json"], "route file missing.json does not exist"),
     (["--model", "oracle", "--route-length", "5000"], "no 5000 m route with 3 junction instructions"),
+    (["--model", "oracle", "--record-views", "-1"], "--record-views must be >= 0"),
 ])
 def test_patrol_errors_are_one_line(world_file, tmp_path, capsys, extra, message):
     out = tmp_path / "bad"

@@ -45,6 +45,10 @@ def register(subparsers) -> None:
     parser.add_argument("--no-video", action="store_true", help="skip video.mp4")
     parser.add_argument("--map-px", type=int, default=1024, help="route.png size [px]; 0 skips it")
     parser.add_argument("--threads", type=int, default=1, help="ONNX Runtime threads (default 1)")
+    parser.add_argument("--record-views", type=int, default=0, metavar="N",
+                        help="keep every N-th frame's network view, labelled from the route, in OUT/views/ "
+                             "(a dataset folder `uavpatrol train` reads: training on the places a policy's own "
+                             "flight drifts into); default 0: none")
     add_quiet(parser)
     parser.add_argument("--controller", metavar="FILE",
                         help='JSON object of controller constants to change, e.g. {"turn_hold_s": 6}')
@@ -133,17 +137,21 @@ def _env(args):
 def run(args: argparse.Namespace) -> int:
     from uavpatrol.cli.controller_file import load_controller_config
     from uavpatrol.control.config import ControllerConfig
+    from uavpatrol.errors import UserError
     from uavpatrol.patrol.session import PatrolRequest, patrol_to_folder
     from uavpatrol.policy.road_edges import DEFAULT_EDGE_REFINEMENT
     from uavpatrol.sim.world import load_world
 
+    if args.record_views < 0:
+        raise UserError(f"--record-views must be >= 0 (every N-th frame; 0 records none), got {args.record_views}")
     controller = load_controller_config(args.controller) if args.controller else ControllerConfig()
     world = load_world(args.world, highways=_highways(args.highways))
     request = PatrolRequest(
         policy=args.model or str(default_model()), route=args.route, instructions=args.instructions, seed=args.seed,
         route_length_m=args.route_length, turns=args.turns, corners=args.corner_instructions,
         edges=None if args.no_edge_refinement else DEFAULT_EDGE_REFINEMENT, controller=controller, env=_env(args),
-        video=not args.no_video, map_px=args.map_px, threads=args.threads, progress=not args.quiet)
+        video=not args.no_video, map_px=args.map_px, threads=args.threads, progress=not args.quiet,
+        record_views_every=args.record_views)
     report = patrol_to_folder(world, request, args.out,
                               on_warning=lambda text: print(f"warning: {text}", file=sys.stderr))
     print(f"direction score {report['direction_score']:.1%}, translation score {report['translation_score']:.1%}, "

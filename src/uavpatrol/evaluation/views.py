@@ -209,41 +209,58 @@ def walk_views(world, config: ViewsConfig, walk: int) -> list[tuple[np.ndarray, 
         if _band_covered(world, intrinsics, pose, rect):
             labels = flight_view_labels(world.roads, intrinsics, pose, rect, walker.position_m, walker.heading_rad)
             frame = render_frame(world, intrinsics, pose, None, effects, config.view_every_s, look)
-            ahead = junction_ahead(world.roads, labels.ground_point_m, walker.heading_rad)
-            near = ahead.degree >= 3 and BEFORE_JUNCTION_M[0] <= ahead.distance_m <= BEFORE_JUNCTION_M[1]
-            branches = visible_branch_directions(world.roads, ahead, intrinsics, pose, rect) if near else []
-            out.append((resize_view(cut_flight_view(frame)), {
-                "frame": str(index), "direction": _fmt(labels.direction), "translation": _fmt(labels.translation),
-                "road_width_frac": _fmt(labels.road_width_frac), "walk": str(walk),
-                "altitude_m": _fmt(altitude, 2), "pitch_deg": _fmt(math.degrees(pitch), 2),
-                "yaw_error_deg": _fmt(math.degrees(float(wrap_angle_rad(yaw - walker.heading_rad))), 2),
-                "junction_m": _fmt(ahead.distance_m, 3) if near else "",
-                "junction_degree": str(ahead.degree) if near else "",
-                "branches": " ".join(_fmt(b, 4) for b in branches),
-            }))
+            out.append((resize_view(cut_flight_view(frame)),
+                        view_row(world.roads, intrinsics, pose, rect, labels, walker.heading_rad, index, walk)))
         for _ in range(steps):
             navigator.step(config.walk_step_s)
             headings.append(navigator.state.heading_rad)
     return out
 
 
+def view_row(roads: RoadNetwork, intrinsics: CameraIntrinsics, pose: CameraPose, view: ViewRect,
+             labels: ViewLabels, heading_rad: float, frame: int, walk: int) -> dict:
+    """The labels.csv row (without ``image``) of one view whose labels are ``labels``, seen
+    from ``pose`` by a walker or route heading ``heading_rad``: the branches of a junction
+    0-20 m ahead of the labelled ground point (:mod:`uavpatrol.evaluation.branches`). Pure."""
+    ahead = junction_ahead(roads, labels.ground_point_m, heading_rad)
+    near = ahead.degree >= 3 and BEFORE_JUNCTION_M[0] <= ahead.distance_m <= BEFORE_JUNCTION_M[1]
+    branches = visible_branch_directions(roads, ahead, intrinsics, pose, view) if near else []
+    return {
+        "frame": str(frame), "direction": _fmt(labels.direction), "translation": _fmt(labels.translation),
+        "road_width_frac": _fmt(labels.road_width_frac), "walk": str(walk),
+        "altitude_m": _fmt(pose.altitude_m, 2), "pitch_deg": _fmt(math.degrees(pose.pitch_from_nadir_rad), 2),
+        "yaw_error_deg": _fmt(math.degrees(float(wrap_angle_rad(pose.yaw_rad - heading_rad))), 2),
+        "junction_m": _fmt(ahead.distance_m, 3) if near else "",
+        "junction_degree": str(ahead.degree) if near else "",
+        "branches": " ".join(_fmt(b, 4) for b in branches),
+    }
+
+
+def write_view_folder(tmp_dir, views, meta: dict) -> int:
+    """Write ``views`` (``[(view (100, 400, 3) uint8 BGR, labels.csv row without "image")]``,
+    rows with ``walk`` and ``frame``) as a dataset folder into ``tmp_dir`` (an atomic output
+    folder being made), with ``meta`` plus the view count as meta.json; the view count."""
+    rows = []
+    for view, row in views:
+        name = f"images/{int(row['walk']):04d}_{int(row['frame']):03d}.png"
+        ok, png = cv2.imencode(".png", view)
+        if not ok:
+            raise RuntimeError(f"PNG encoding failed for {name}")
+        atomic_write_bytes(tmp_dir / name, png.tobytes())
+        rows.append({**row, "image": name})
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=VIEW_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(tmp_dir / "labels.csv", text.getvalue())
+    atomic_write_json(tmp_dir / "meta.json", {**meta, "views": len(rows)})
+    return len(rows)
+
+
 def write_views(world, config: ViewsConfig, out_dir, progress: bool = True) -> int:
     """Render ``config.walks`` walks of ``world`` into the dataset folder ``out_dir`` (replaced); the view count."""
-    rows = []
     with atomic_output_dir(out_dir) as tmp:
-        for walk in tqdm(range(config.walks), desc=f"views {world.name}", unit="walk", disable=not progress):
-            for view, row in walk_views(world, config, walk):
-                name = f"images/{walk:04d}_{int(row['frame']):03d}.png"
-                ok, png = cv2.imencode(".png", view)
-                if not ok:
-                    raise RuntimeError(f"PNG encoding failed for {name}")
-                atomic_write_bytes(tmp / name, png.tobytes())
-                rows.append({**row, "image": name})
-        text = io.StringIO()
-        writer = csv.DictWriter(text, fieldnames=VIEW_COLUMNS, lineterminator="\n")
-        writer.writeheader()
-        writer.writerows(rows)
-        atomic_write_text(tmp / "labels.csv", text.getvalue())
-        atomic_write_json(tmp / "meta.json", {"world": world.to_meta(), "views": len(rows),
-                                              "config": dataclasses.asdict(config)})
-    return len(rows)
+        views = [item for walk in tqdm(range(config.walks), desc=f"views {world.name}", unit="walk",
+                                       disable=not progress)
+                 for item in walk_views(world, config, walk)]
+        return write_view_folder(tmp, views, {"world": world.to_meta(), "config": dataclasses.asdict(config)})

@@ -4,9 +4,11 @@
 (``auto``: generated from the world, see :mod:`uavpatrol.patrol.route`) and the
 instructions (the route's own map instructions unless an instructions file is given,
 format in :mod:`uavpatrol.patrol.runner`), flies it and writes, atomically,
-``OUT/report.json``, ``track.csv``, ``route.json``, ``route.png``, ``video.mp4`` and the
+``OUT/report.json``, ``track.csv``, ``route.json``, ``route.png``, ``video.mp4``, the
 flight log ``flight.jsonl`` (the runtime's messages, as a flight writes them; ``uavpatrol
-replay OUT/flight.jsonl`` replays it).
+replay OUT/flight.jsonl`` replays it) and, when asked, ``OUT/views/``: the views the
+network saw, labelled from the route (:mod:`uavpatrol.patrol.flight_views`), a dataset
+folder ``uavpatrol train`` reads.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ from uavpatrol.errors import UserError
 from uavpatrol.fileio import atomic_output_dir, read_json
 from uavpatrol.policy.loading import load_policy
 from uavpatrol.policy.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
+from uavpatrol.evaluation.views import write_view_folder
+from uavpatrol.patrol.flight_views import FlightViewRecorder
 from uavpatrol.patrol.report import OverlayVideo, draw_route, write_outputs
 from uavpatrol.patrol.route import Route, corner_instructions, generate_route, instruction_placement_warnings
 from uavpatrol.patrol.runner import PatrolConfig, PatrolResult, run_patrol
@@ -26,6 +30,8 @@ from uavpatrol.runtime.operator_inputs import load_instructions
 from uavpatrol.sim.env import EnvConfig, PatrolEnv
 from uavpatrol.sim.map_render import render_map
 
+VIEWS = "views"
+"""The folder of the patrol's labelled views, when recorded."""
 FLIGHT_LOG = "flight.jsonl"
 """The patrol's flight log in its folder, as ``uavpatrol fly --log`` writes one (``uavpatrol replay`` reads it)."""
 
@@ -54,9 +60,12 @@ def route_instructions(path: str | None, route: Route):
 
 
 def fly(world, policy, route: Route, map_instructions, timed, controller_config: ControllerConfig,
-        env_config: EnvConfig, seed: int, on_frame=None, on_progress=None, flight_log: Path | None = None
-        ) -> PatrolResult:
+        env_config: EnvConfig, seed: int, on_frame=None, on_progress=None, flight_log: Path | None = None,
+        recorder: FlightViewRecorder | None = None) -> PatrolResult:
     env = PatrolEnv(world, env_config)
+    if recorder is not None:
+        recorder.fly_in(env)
+        on_frame = recorder.frame_seen if on_frame is None else _both(on_frame, recorder.frame_seen)
     result = run_patrol(env, route, policy, controller_config, map_instructions, timed, PatrolConfig(), seed,
                         on_frame=on_frame, on_progress=on_progress, flight_log=flight_log)
     result.report["world"] = world.to_meta()
@@ -65,6 +74,13 @@ def fly(world, policy, route: Route, map_instructions, timed, controller_config:
                                                                               env_config.height_px]}
     result.report["seed"] = seed
     return result
+
+
+def _both(first, second):
+    def on_frame(*frame):
+        first(*frame)
+        second(*frame)
+    return on_frame
 
 
 @dataclass(frozen=True)
@@ -97,6 +113,8 @@ class PatrolRequest:
     """ONNX Runtime's intra-op threads (None: its default)."""
     progress: bool = True
     """Show a progress bar."""
+    record_views_every: int = 0
+    """Keep every so many frames' view, labelled from the route, in ``OUT/views/`` (0: none)."""
 
 
 def patrol_to_folder(world, request: PatrolRequest, out: Path, on_warning=None) -> dict:
@@ -126,10 +144,12 @@ def patrol_to_folder(world, request: PatrolRequest, out: Path, on_warning=None) 
         sink = OverlayVideo(folder / "video.mp4", env_config.width_px, env_config.height_px,
                             round(1.0 / env_config.dt_s), controller_config.candidate_threshold,
                             env_config.dt_s) if video else None
+        recorder = (FlightViewRecorder(route, world.roads, request.record_views_every)
+                    if request.record_views_every else None)
         try:
             result = fly(world, policy, route, map_instructions, timed, controller_config, env_config, seed,
                          on_frame=sink, on_progress=advance if bar is not None else None,
-                         flight_log=folder / FLIGHT_LOG)
+                         flight_log=folder / FLIGHT_LOG, recorder=recorder)
         except BaseException:
             if sink is not None:
                 sink.abort()
@@ -150,5 +170,11 @@ def patrol_to_folder(world, request: PatrolRequest, out: Path, on_warning=None) 
             image, transform = render_map(world, max_size_px=map_px)
             track = [(r["x_m"], r["y_m"]) for r in result.rows]
             picture = draw_route(image, transform, route.polyline(world.roads), route, track, map_instructions)
+        if recorder is not None:
+            (folder / VIEWS).mkdir()
+            result.report["views"] = write_view_folder(
+                folder / VIEWS, recorder.views,
+                {"world": world.to_meta(), "patrol": {"policy": policy_spec, "seed": seed,
+                                                      "every_frames": request.record_views_every}})
         write_outputs(folder, result.report, result.rows, picture, route)
     return result.report
