@@ -32,6 +32,21 @@ def test_generated_route_has_its_length_and_three_instructions(network):
     assert arcs == sorted(arcs) and arcs[-1] <= 940.0
 
 
+def test_each_leg_starts_where_the_route_reaches_the_node_it_leaves(network):
+    route = generate_route(network, 3)
+    starts = route.leg_start_arcs_m(network)
+    assert len(starts) == len(route.legs) and starts[0] == 0.0 and np.all(np.diff(starts) > 0)
+    first_road = network.road(route.legs[0][0])
+    assert starts[1] == pytest.approx(first_road.length_m - route.start_arc_m, abs=1.0)
+    line = route.polyline(network)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+    for (road_id, from_start), start in zip(route.legs[1:], starts[1:]):
+        road = network.road(road_id)
+        node = network.nodes[road.start_node if from_start else road.end_node]
+        where = np.array([np.interp(start, arc, line[:, 0]), np.interp(start, arc, line[:, 1])])
+        assert np.linalg.norm(where - node) <= 1.0  # within half the polyline's 2 m spacing
+
+
 def test_route_is_deterministic_and_round_trips(network):
     route = generate_route(network, 3)
     assert generate_route(network, 3) == route

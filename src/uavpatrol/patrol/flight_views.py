@@ -9,8 +9,11 @@ Every ``every``-th frame of the patrol, the network's view (the band of the fram
 :func:`uavpatrol.data.preprocess.cut_flight_view`, resized as in flight) is kept with
 labels from the world's geometry as :mod:`uavpatrol.evaluation.views` gives them, the
 route standing in for the walker: the road is the route's, at the route point
-``ROUTE_AHEAD_M`` beyond the one nearest to the ground under the band's bottom centre
-(so that at a junction it is the road the route goes on along), oriented along the route;
+``ahead_m`` beyond the one nearest to the ground under the band's bottom centre, oriented
+along the route. ``ahead_m`` defaults to where the controller starts a map instruction's
+turn (``ControllerConfig.map_turn_lead_m``, 10 m before the junction): from there on the
+label is the road the route turns into, as the drone turns (a nearer reference labels a
+drone already turning with the road it leaves);
 a junction 0-20 m ahead gives its visible branches as branch targets. A view whose
 ground point lies farther than ``max_route_distance_m`` from the route is not kept (no
 label says where a lost drone's route lies).
@@ -22,6 +25,7 @@ import math
 
 import numpy as np
 
+from uavpatrol.control.config import ControllerConfig
 from uavpatrol.data.preprocess import cut_flight_view, resize_view
 from uavpatrol.evaluation.views import flight_view_labels, view_row
 from uavpatrol.geometry.camera import ground_from_image
@@ -29,19 +33,19 @@ from uavpatrol.geometry.homography import apply_homography
 from uavpatrol.geometry.view import flight_view
 from uavpatrol.patrol.route import Route, RouteProgress
 
-ROUTE_AHEAD_M = 2.0
-"""The labelled road is the route's this far [m] beyond its point nearest the view's ground point."""
-
-
 class FlightViewRecorder:
     """Collects labelled views of one patrol (:meth:`frame_seen` as the runner's ``on_frame``)."""
 
-    def __init__(self, route: Route, roads, every: int, max_route_distance_m: float = 20.0, walk: int = 0):
+    def __init__(self, route: Route, roads, every: int, max_route_distance_m: float = 20.0, walk: int = 0,
+                 ahead_m: float = ControllerConfig().map_turn_lead_m):
         if every < 1:
             raise ValueError(f"every must be >= 1 frame, got {every}")
-        self.route, self.roads, self.every = route, roads, every
+        if ahead_m < 0:
+            raise ValueError(f"ahead_m must be >= 0 m, got {ahead_m}")
+        self.route, self.roads, self.every, self.ahead_m = route, roads, every, ahead_m
         self.max_route_distance_m, self.walk = max_route_distance_m, walk
         self.progress = RouteProgress(route, roads)
+        self.leg_starts_m = route.leg_start_arcs_m(roads)
         self.env = None
         self.frames = 0
         self.views: list[tuple[np.ndarray, dict]] = []
@@ -65,15 +69,15 @@ class FlightViewRecorder:
         reference = self.route_reference(ground)
         if reference is None:
             return
-        point, heading = reference
-        labels = flight_view_labels(self.roads, intrinsics, pose, rect, point, heading)
+        point, heading, road_id = reference
+        labels = flight_view_labels(self.roads, intrinsics, pose, rect, point, heading, road_id)
         self.views.append((resize_view(cut_flight_view(frame_bgr)),
                            view_row(self.roads, intrinsics, pose, rect, labels, heading, index, self.walk)))
 
-    def route_reference(self, ground_m) -> tuple[np.ndarray, float] | None:
-        """The route's point [m] ``ROUTE_AHEAD_M`` beyond its point nearest to ``ground_m``
-        (searched around the flight's progress) and the route's heading there [rad, CCW
-        from east]; None when the route lies over ``max_route_distance_m`` away. Pure."""
+    def route_reference(self, ground_m) -> tuple[np.ndarray, float, int] | None:
+        """The route's point [m] ``ahead_m`` beyond its point nearest to ``ground_m``
+        (searched around the flight's progress), the route's heading there [rad, CCW from
+        east] and the road it is on; None when the route lies over ``max_route_distance_m`` away."""
         line, arc = self.progress.line, self.progress.arc
         lo = np.searchsorted(arc, self.progress.progress_m - self.progress.window_back_m)
         hi = np.searchsorted(arc, self.progress.progress_m + self.progress.window_ahead_m, side="right")
@@ -81,8 +85,9 @@ class FlightViewRecorder:
         k = int(np.argmin(distances))
         if distances[k] > self.max_route_distance_m:
             return None
-        at = min(float(arc[lo + k]) + ROUTE_AHEAD_M, float(arc[-1]))
+        at = min(float(arc[lo + k]) + self.ahead_m, float(arc[-1]))
         j = int(np.clip(np.searchsorted(arc, at), 1, len(arc) - 1))
         step = line[j] - line[j - 1]
         point = line[j - 1] + (at - arc[j - 1]) / max(arc[j] - arc[j - 1], 1e-9) * step
-        return point, math.atan2(step[1], step[0])
+        leg = max(int(np.searchsorted(self.leg_starts_m, at, side="right")) - 1, 0)
+        return point, math.atan2(step[1], step[0]), self.route.legs[leg][0]

@@ -58,6 +58,8 @@ SEARCH_START_ARC_M = 15.0
 """... this far [m] (or a third of the road) along them."""
 SEARCH_STEPS = 60000
 """Junction and bend choices the search tries in all before it gives up."""
+LEG_SEARCH_M = 10.0
+"""How far [m] from the legs' summed lengths :meth:`Route.leg_start_arcs_m` looks for a leg's start."""
 JUNCTION_PLACEMENT_M = 8.0
 """A map instruction's point farther than this [m] from every junction is reported."""
 BRANCH_PATH_M = 100.0
@@ -120,6 +122,26 @@ class Route:
             )
         except (KeyError, TypeError) as exc:
             raise ValueError(f"route is missing or mistypes field {exc}") from exc
+
+    def leg_start_arcs_m(self, roads: RoadNetwork) -> np.ndarray:
+        """Where each leg begins along :meth:`polyline` [m]: 0 for the first (the start), then
+        the arc of the polyline's point nearest to the node each later leg leaves, searched
+        within ``LEG_SEARCH_M`` of where the legs' lengths put it (resampling shortens corners);
+        legs beyond the polyline's end get none."""
+        line = self.polyline(roads)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+        starts = [0.0]
+        expected = roads.road(self.legs[0][0]).length_m - self.start_arc_m
+        for road_id, from_start in self.legs[1:]:
+            road = roads.road(road_id)
+            node = roads.nodes[road.start_node if from_start else road.end_node]
+            near = np.nonzero(np.abs(arc - expected) <= LEG_SEARCH_M)[0]
+            if not len(near):
+                break
+            k = near[int(np.argmin(np.linalg.norm(line[near] - node, axis=1)))]
+            starts.append(float(arc[k]))
+            expected = starts[-1] + road.length_m
+        return np.array(starts)
 
     def polyline(self, roads: RoadNetwork) -> np.ndarray:
         """The route's centre line (N, 2) [m], from the start to the end, resampled every 2 m."""
