@@ -237,7 +237,7 @@ def view_row(roads: RoadNetwork, intrinsics: CameraIntrinsics, pose: CameraPose,
 
 
 def write_view_folder(tmp_dir, views, meta: dict) -> int:
-    """Write ``views`` (``[(view (100, 400, 3) uint8 BGR, labels.csv row without "image")]``,
+    """Write ``views`` (an iterable of ``(view (100, 400, 3) uint8 BGR, labels.csv row without "image")``,
     rows with ``walk`` and ``frame``) as a dataset folder into ``tmp_dir`` (an atomic output
     folder being made), with ``meta`` plus the view count as meta.json; the view count."""
     rows = []
@@ -260,7 +260,7 @@ def write_view_folder(tmp_dir, views, meta: dict) -> int:
 def write_views(world, config: ViewsConfig, out_dir, progress: bool = True) -> int:
     """Render ``config.walks`` walks of ``world`` into the dataset folder ``out_dir`` (replaced); the view count."""
     with atomic_output_dir(out_dir) as tmp:
-        views = [item for walk in tqdm(range(config.walks), desc=f"views {world.name}", unit="walk",
+        views = (item for walk in tqdm(range(config.walks), desc=f"views {world.name}", unit="walk",
                                        disable=not progress)
-                 for item in walk_views(world, config, walk)]
+                 for item in walk_views(world, config, walk))
         return write_view_folder(tmp, views, {"world": world.to_meta(), "config": dataclasses.asdict(config)})

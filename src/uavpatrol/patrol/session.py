@@ -18,10 +18,10 @@ from pathlib import Path
 
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.errors import UserError
+from uavpatrol.evaluation.views import write_view_folder
 from uavpatrol.fileio import atomic_output_dir, read_json
 from uavpatrol.policy.loading import load_policy
 from uavpatrol.policy.road_edges import DEFAULT_EDGE_REFINEMENT, EdgeRefinementConfig
-from uavpatrol.evaluation.views import write_view_folder
 from uavpatrol.patrol.flight_views import FlightViewRecorder
 from uavpatrol.patrol.report import OverlayVideo, draw_route, write_outputs
 from uavpatrol.patrol.route import Route, corner_instructions, generate_route, instruction_placement_warnings
@@ -171,7 +171,6 @@ def patrol_to_folder(world, request: PatrolRequest, out: Path, on_warning=None) 
             track = [(r["x_m"], r["y_m"]) for r in result.rows]
             picture = draw_route(image, transform, route.polyline(world.roads), route, track, map_instructions)
         if recorder is not None:
-            (folder / VIEWS).mkdir()
             result.report["views"] = write_view_folder(
                 folder / VIEWS, recorder.views,
                 {"world": world.to_meta(), "patrol": {"policy": policy_spec, "seed": seed,
