@@ -128,13 +128,18 @@ def nearest_on_polyline(points_m: np.ndarray, point_m) -> tuple[np.ndarray, floa
     return closest[k], math.atan2(d[k, 1], d[k, 0])
 
 
+def band_ground_point(intrinsics: CameraIntrinsics, pose: CameraPose, view: ViewRect) -> np.ndarray:
+    """The ground point (x, y) [m] under the band ``view``'s bottom centre, seen from ``pose``. Pure."""
+    bottom_centre = np.array([[(intrinsics.width_px - 1) / 2.0, view.bottom_row]], float)
+    return apply_homography(ground_from_image(intrinsics, pose), bottom_centre)[0]
+
+
 def flight_view_labels(roads: RoadNetwork, intrinsics: CameraIntrinsics, pose: CameraPose, view: ViewRect,
                        walker_position_m, walk_heading_rad: float, road_id: int | None = None) -> ViewLabels:
     """Labels of the flight band ``view`` from the walker's road (``road_id``, or the one nearest
     to the walker) at its point nearest to the ground under the band's bottom centre, oriented
     within 90 deg of ``walk_heading_rad``. Pure."""
-    bottom_centre = np.array([[(intrinsics.width_px - 1) / 2.0, view.bottom_row]], float)
-    ground = apply_homography(ground_from_image(intrinsics, pose), bottom_centre)[0]
+    ground = band_ground_point(intrinsics, pose, view)
     road = roads.road(roads.nearest(walker_position_m).road_id if road_id is None else road_id)
     point, heading = nearest_on_polyline(road.points_m, ground)
     if abs(float(wrap_angle_rad(heading - walk_heading_rad))) > math.pi / 2:

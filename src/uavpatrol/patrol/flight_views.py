@@ -27,23 +27,22 @@ import numpy as np
 
 from uavpatrol.control.config import ControllerConfig
 from uavpatrol.data.preprocess import cut_flight_view, resize_view
-from uavpatrol.evaluation.views import flight_view_labels, view_row
-from uavpatrol.geometry.camera import ground_from_image
-from uavpatrol.geometry.homography import apply_homography
+from uavpatrol.evaluation.views import band_ground_point, flight_view_labels, view_row
 from uavpatrol.geometry.view import flight_view
 from uavpatrol.patrol.route import Route, RouteProgress
+
 
 class FlightViewRecorder:
     """Collects labelled views of one patrol (:meth:`frame_seen` as the runner's ``on_frame``)."""
 
-    def __init__(self, route: Route, roads, every: int, max_route_distance_m: float = 20.0, walk: int = 0,
+    def __init__(self, route: Route, roads, every: int, max_route_distance_m: float = 20.0,
                  ahead_m: float = ControllerConfig().map_turn_lead_m):
         if every < 1:
             raise ValueError(f"every must be >= 1 frame, got {every}")
         if ahead_m < 0:
             raise ValueError(f"ahead_m must be >= 0 m, got {ahead_m}")
         self.route, self.roads, self.every, self.ahead_m = route, roads, every, ahead_m
-        self.max_route_distance_m, self.walk = max_route_distance_m, walk
+        self.max_route_distance_m = max_route_distance_m
         self.progress = RouteProgress(route, roads)
         self.leg_starts_m = route.leg_start_arcs_m(roads)
         self.env = None
@@ -56,6 +55,8 @@ class FlightViewRecorder:
         self.env = env
 
     def frame_seen(self, frame_bgr: np.ndarray, prediction=None, decision=None) -> None:
+        """One patrol frame (H, W, 3) uint8 BGR, taken at the env's current pose; every
+        ``every``-th is kept with its labels (the prediction and decision are not used)."""
         if self.env is None:
             raise RuntimeError("the recorder reads the camera pose from the patrol's env: call fly_in(env) first")
         pose, intrinsics = self.env.pose, self.env.intrinsics
@@ -64,15 +65,13 @@ class FlightViewRecorder:
         if index % self.every:
             return
         rect = flight_view(intrinsics.width_px, intrinsics.height_px)
-        bottom_centre = np.array([[(intrinsics.width_px - 1) / 2.0, rect.bottom_row]], float)
-        ground = apply_homography(ground_from_image(intrinsics, pose), bottom_centre)[0]
-        reference = self.route_reference(ground)
+        reference = self.route_reference(band_ground_point(intrinsics, pose, rect))
         if reference is None:
             return
         point, heading, road_id = reference
         labels = flight_view_labels(self.roads, intrinsics, pose, rect, point, heading, road_id)
         self.views.append((resize_view(cut_flight_view(frame_bgr)),
-                           view_row(self.roads, intrinsics, pose, rect, labels, heading, index, self.walk)))
+                           view_row(self.roads, intrinsics, pose, rect, labels, heading, index, walk=0)))
 
     def route_reference(self, ground_m) -> tuple[np.ndarray, float, int] | None:
         """The route's point [m] ``ahead_m`` beyond its point nearest to ``ground_m``
