@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from uavpatrol.evaluation.metrics import (
-    DIRECTION_TOLERANCE, Labels, ModelOutputs, accuracy_by_tolerance, direction_candidates, table_row, width_split,
+    DIRECTION_TOLERANCE, Labels, ModelOutputs, accuracy_by_tolerance, direction_candidates, fit_slope, response, table_row,
+    width_split,
 )
 from uavpatrol.models.mixture import Mixture
 
@@ -47,6 +48,27 @@ def test_model_without_translation_has_no_t_columns():
     row = table_row(ModelOutputs(outputs.candidates, None), labels)
     assert row["rmse_t"] is None and row["acc_t"] is None and row["sd_t"] is None and row["n_t"] == 0
     assert row["acc_d"] == pytest.approx(2 / 3)
+
+
+def test_response_hand_computed():
+    r = response(*hand_made())
+    # labels 0, 0.5, -0.2 against straightest 0.1, 0.05, -0.5: sum dx dy 0.16, sum dx^2 0.26, sum dy^2 0.221667
+    assert r["slope_d"] == pytest.approx(0.16 / 0.26)
+    assert r["corr_d"] == pytest.approx(0.16 / math.sqrt(0.26 * (0.665 / 3)))
+    # turning (|label| >= 0.2): 0.5 (candidate 0.55, hit) and -0.2 (candidate -0.5, miss)
+    assert r["n_turning"] == 2 and r["acc_d_turning"] == pytest.approx(0.5)
+    # translation labels 0.1, -0.3, 0, 0.5 against 0.25, -0.3, 0.1, 0.2
+    assert r["slope_t"] == pytest.approx(0.19625 / 0.3275)
+
+
+def test_a_constant_answer_has_slope_zero():
+    outputs, labels = hand_made()
+    r = response(ModelOutputs(tuple([0.0] for _ in range(4)), np.zeros(4)), labels)
+    assert r["slope_d"] == 0.0 and r["slope_t"] == 0.0
+    assert math.isnan(r["corr_d"]) and math.isnan(r["corr_t"])
+    assert response(ModelOutputs(outputs.candidates, None), labels)["slope_t"] is None
+    assert all(math.isnan(v) for v in fit_slope(np.array([0.3, 0.3]), np.array([0.1, 0.2])))
+    assert fit_slope(np.array([0.0, 1.0, 2.0]), np.array([1.0, 3.0, 5.0])) == pytest.approx((2.0, 1.0))
 
 
 def test_width_split_hand_computed():

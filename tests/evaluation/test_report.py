@@ -68,6 +68,10 @@ def test_markdown_tables():
     assert wide == f"| UAVPatrolNet | 0.100 | {math.sqrt((0.15**2 + 0.3**2) / 2):.3f} | 0.450 | 0.000 |"
     assert "| UAVPatrolNet (paper) | 0.110 | 0.080 | 0.170 | 0.120 |" in lines
     assert "Missing for the comparison: resnet6" in text
+    # DroNet answers every label exactly (slope 1, no translation); UAVPatrolNet as test_metrics' hand-made case
+    assert "| Model | slope D | corr D | slope T | corr T | D Acc. turning (n=2) |" in lines
+    assert "| DroNet | 1.000 | 1.000 | - | - | 100.0 % |" in lines
+    assert f"| UAVPatrolNet | {0.16 / 0.26:.3f} |" in text
 
 
 def test_unique_names_use_folder():

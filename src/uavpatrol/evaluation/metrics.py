@@ -26,6 +26,13 @@ SD
     another definition that the paper does not state.
 Missing labels
     A sample without a direction label (NaN) counts for no D metric; likewise for T.
+Response
+    Accuracy can hide a network that answers nearly the same on every view: where most
+    labels are near straight and centred, the constant answer scores well. ``response``
+    gives the least-squares slope of the straightest candidate on the direction label and
+    of the predicted on the labelled translation (1: the output follows the label; 0: it
+    does not move with it), their correlations, and the D accuracy on the views whose label
+    turns by at least ``TURNING_DIRECTION`` (0.2 = 18 deg).
 Road-width split
     ``road_width_frac > WIDTH_SPLIT_FRAC`` (0.15 of the image width) is "wide", ``<=`` is
     "narrow"; samples with no width (NaN) are in neither subset.
@@ -49,6 +56,8 @@ TRANSLATION_TOLERANCE = 0.2
 """Normalised translation tolerance of T accuracy."""
 WIDTH_SPLIT_FRAC = 0.15
 """Road width over image width separating wide (>) from narrow (<=) roads."""
+TURNING_DIRECTION = 0.2
+"""A direction label at least this far from straight (normalised, 18 deg) is a turning view."""
 
 TABLE_KEYS = ("rmse_d", "rmse_d_oracle", "rmse_t", "acc_d", "acc_t", "sd_d", "sd_t")
 """Every Table I column in the order the report prints them; accuracies are fractions in [0, 1]."""
@@ -185,6 +194,36 @@ def table_row(outputs: ModelOutputs, labels: Labels) -> dict:
             rmse_t=rmse(t_err), sd_t=error_sd(t_err), n_t=int(t_err.size),
             acc_t=float(np.mean(np.abs(t_err) < TRANSLATION_TOLERANCE)) if t_err.size else math.nan,
         )
+    return row
+
+
+def fit_slope(labelled: np.ndarray, predicted: np.ndarray) -> tuple[float, float]:
+    """(least-squares slope of ``predicted`` on ``labelled``, their correlation); NaN for
+    fewer than two samples or labels that do not vary, correlation NaN for a constant prediction."""
+    x, y = np.asarray(labelled, float), np.asarray(predicted, float)
+    if x.size < 2 or np.ptp(x) == 0:
+        return math.nan, math.nan
+    dx, dy = x - x.mean(), y - y.mean()
+    slope = float(np.dot(dx, dy) / np.dot(dx, dx))
+    spread = math.sqrt(float(np.dot(dx, dx) * np.dot(dy, dy)))
+    return slope, float(np.dot(dx, dy) / spread) if spread > 0 else math.nan
+
+
+def response(outputs: ModelOutputs, labels: Labels) -> dict:
+    """How far the outputs follow the labels (module docstring, Response): ``slope_d``,
+    ``corr_d`` (straightest candidate on the direction label), ``slope_t``, ``corr_t`` (None
+    without translation), ``acc_d_turning`` and ``n_turning``."""
+    chosen, _, hit = direction_errors(outputs, labels)
+    gold = labels.direction[np.isfinite(labels.direction)]
+    slope_d, corr_d = fit_slope(gold, gold + chosen)
+    turning = np.abs(gold) >= TURNING_DIRECTION
+    row = {"slope_d": slope_d, "corr_d": corr_d, "slope_t": None, "corr_t": None,
+           "acc_d_turning": float(hit[turning].mean()) if turning.any() else math.nan,
+           "n_turning": int(turning.sum())}
+    t_err = translation_errors(outputs, labels)
+    if t_err is not None:
+        t_gold = labels.translation[np.isfinite(labels.translation)]
+        row["slope_t"], row["corr_t"] = fit_slope(t_gold, t_gold + t_err)
     return row
 
 

@@ -7,7 +7,7 @@ Both are pure (no file I/O). Schema of the dict (``SCHEMA``):
 ``schema``, ``test_sets`` (list of folders), ``counts`` (``samples``, ``direction_labels``,
 ``translation_labels``, ``wide``, ``narrow``), ``protocol`` (thresholds and seeds),
 ``models``: list, in the paper's column order, of ``{name, model_type, source, table,
-width_split}`` where ``table`` maps every :data:`metrics.TABLE_KEYS` column (plus
+width_split, response}`` (``response``: :func:`metrics.response`) where ``table`` maps every :data:`metrics.TABLE_KEYS` column (plus
 ``n_d``, ``n_t``) to a number or None; ``random``: :func:`random_baseline.random_baseline`'s
 result (mean and sd per column, and every seed's row); ``fig4``: accuracy against tolerance of
 UAVPatrolNet and the 6-residual-block network; ``paper``: the published numbers.
@@ -22,7 +22,7 @@ import numpy as np
 
 from uavpatrol.evaluation.metrics import (
     CANDIDATE_THRESHOLD, DIRECTION_TOLERANCE, TABLE_KEYS, TRANSLATION_TOLERANCE, WIDTH_SPLIT_FRAC, Labels,
-    ModelOutputs, accuracy_by_tolerance, table_row, width_masks, width_split,
+    TURNING_DIRECTION, ModelOutputs, accuracy_by_tolerance, response, table_row, width_masks, width_split,
 )
 from uavpatrol.evaluation.random_baseline import RANDOM_SEEDS, random_baseline
 from uavpatrol.geometry.conventions import direction_from_angle
@@ -119,7 +119,8 @@ def build_report(models: list[ScoredModel], labels: Labels, test_sets: list[str]
         },
         "models": [
             {"name": m.name, "model_type": m.model_type, "source": m.source,
-             "table": table_row(m.outputs, labels), "width_split": width_split(m.outputs, labels)}
+             "table": table_row(m.outputs, labels), "width_split": width_split(m.outputs, labels),
+             "response": response(m.outputs, labels)}
             for m in column_order(models)
         ],
         "random": random,
@@ -218,6 +219,14 @@ def width_split_lines(report: dict) -> list[str]:
     return _table(header, rows)
 
 
+def response_lines(report: dict) -> list[str]:
+    header = ["Model", "slope D", "corr D", "slope T", "corr T",
+              f"D Acc. turning (n={report['models'][0]['response']['n_turning'] if report['models'] else 0})"]
+    rows = [[m["name"], *(_number(m["response"][k], False) for k in ("slope_d", "corr_d", "slope_t", "corr_t")),
+             _number(m["response"]["acc_d_turning"], True)] for m in report["models"]]
+    return _table(header, rows) if rows else ["No model evaluated."]
+
+
 def fig4_lines(report: dict) -> list[str]:
     fig4 = report["fig4"]
     if not fig4["models"]:
@@ -248,6 +257,11 @@ def render_markdown(report: dict) -> str:
         "## Table I as published (the paper's 643 test images, for reference)", "", *paper_table_lines(), "",
         f"## Road-width split at {100 * p['width_split_frac']:.0f} % of the image width", "",
         *width_split_lines(report), "",
+        "## How far the outputs follow the labels", "",
+        "Least-squares slope and correlation of the straightest candidate on the direction label and of the "
+        "predicted on the labelled translation (1: follows the label, 0: answers the same whatever the view; "
+        f"the constant answer has slope 0), and D accuracy on the views turning by {TURNING_DIRECTION:g} or "
+        "more (18 deg).", "", *response_lines(report), "",
         "## Fig. 4: UAVPatrolNet against the 6-residual-block single-head network", "", *fig4_lines(report), "",
         "## Notes", "",
         f"- Random: one direction and one translation drawn uniformly from [-1, 1] per sample, seeds "
