@@ -70,6 +70,7 @@ def test_markdown_tables():
     assert "Missing for the comparison: resnet6" in text
     # DroNet answers every label exactly (slope 1, no translation); UAVPatrolNet as test_metrics' hand-made case
     assert "| Model | slope D | corr D | slope T | corr T | D Acc. turning (n=2) |" in lines
+    assert "| Straight, centred | 0.000 | - | 0.000 | - | 0.0 % |" in lines
     assert "| DroNet | 1.000 | 1.000 | - | - | 100.0 % |" in lines
     assert f"| UAVPatrolNet | {0.16 / 0.26:.3f} |" in text
 

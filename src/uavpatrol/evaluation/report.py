@@ -125,7 +125,7 @@ def build_report(models: list[ScoredModel], labels: Labels, test_sets: list[str]
         ],
         "random": random,
         "constant": {"name": CONSTANT_NAME, "table": table_row(constant, labels),
-                     "width_split": width_split(constant, labels)},
+                     "width_split": width_split(constant, labels), "response": response(constant, labels)},
         "fig4": fig4_comparison(models, labels),
         "paper": {"table_i": PAPER_TABLE_I, "width_split": PAPER_WIDTH_SPLIT, "test_images": 643},
     }
@@ -221,10 +221,10 @@ def width_split_lines(report: dict) -> list[str]:
 
 def response_lines(report: dict) -> list[str]:
     header = ["Model", "slope D", "corr D", "slope T", "corr T",
-              f"D Acc. turning (n={report['models'][0]['response']['n_turning'] if report['models'] else 0})"]
+              f"D Acc. turning (n={report['constant']['response']['n_turning']})"]
     rows = [[m["name"], *(_number(m["response"][k], False) for k in ("slope_d", "corr_d", "slope_t", "corr_t")),
-             _number(m["response"]["acc_d_turning"], True)] for m in report["models"]]
-    return _table(header, rows) if rows else ["No model evaluated."]
+             _number(m["response"]["acc_d_turning"], True)] for m in [report["constant"], *report["models"]]]
+    return _table(header, rows)
 
 
 def fig4_lines(report: dict) -> list[str]:
