@@ -204,9 +204,8 @@ def fit_slope(labelled: np.ndarray, predicted: np.ndarray) -> tuple[float, float
     if x.size < 2 or np.ptp(x) == 0:
         return math.nan, math.nan
     dx, dy = x - x.mean(), y - y.mean()
-    slope = float(np.dot(dx, dy) / np.dot(dx, dx))
-    spread = math.sqrt(float(np.dot(dx, dx) * np.dot(dy, dy)))
-    return slope, float(np.dot(dx, dy) / spread) if spread > 0 else math.nan
+    sxx, sxy, syy = float(np.dot(dx, dx)), float(np.dot(dx, dy)), float(np.dot(dy, dy))
+    return sxy / sxx, sxy / math.sqrt(sxx * syy) if syy > 0 else math.nan
 
 
 def response(outputs: ModelOutputs, labels: Labels) -> dict:

@@ -7,8 +7,9 @@ Both are pure (no file I/O). Schema of the dict (``SCHEMA``):
 ``schema``, ``test_sets`` (list of folders), ``counts`` (``samples``, ``direction_labels``,
 ``translation_labels``, ``wide``, ``narrow``), ``protocol`` (thresholds and seeds),
 ``models``: list, in the paper's column order, of ``{name, model_type, source, table,
-width_split, response}`` (``response``: :func:`metrics.response`) where ``table`` maps every :data:`metrics.TABLE_KEYS` column (plus
-``n_d``, ``n_t``) to a number or None; ``random``: :func:`random_baseline.random_baseline`'s
+width_split, response}`` where ``table`` maps every :data:`metrics.TABLE_KEYS` column (plus
+``n_d``, ``n_t``) to a number or None and ``response`` is :func:`metrics.response`'s dict
+(``constant`` has the same three); ``random``: :func:`random_baseline.random_baseline`'s
 result (mean and sd per column, and every seed's row); ``fig4``: accuracy against tolerance of
 UAVPatrolNet and the 6-residual-block network; ``paper``: the published numbers.
 """
